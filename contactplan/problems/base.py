@@ -1,0 +1,73 @@
+"""The interface between a discrete contact problem and a searcher (MCTS or any plugin)."""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+State = Hashable
+Action = Hashable
+
+
+@dataclass
+class Evaluation:
+    """The dynamic check of one complete contact sequence.
+
+    Attributes:
+        reward: terminal reward in [-1, 1] backed up by the search (1 for a feasible plan).
+        feasible: the solver's verdict; only a feasible evaluation ends the search.
+        solution: solver output (forces, locations, residuals, ...), problem-specific.
+        time_s: wall time of the check.
+    """
+
+    reward: float
+    feasible: bool
+    solution: Any = None
+    time_s: float = 0.0
+
+
+class SearchProblem(Protocol):
+    """A finite-horizon discrete decision problem over contact choices.
+
+    States and actions are hashable; a state is typically the contact sequence chosen so far.
+    """
+
+    def root(self) -> State: ...
+
+    def actions(self, state: State) -> Sequence[Action]:
+        """Legal actions after the problem's filters (transition rules, kinematic pruning)."""
+
+    def step(self, state: State, action: Action) -> State: ...
+
+    def is_terminal(self, state: State) -> bool:
+        """True when the state is a complete contact sequence that the solver can check."""
+
+    def shaped_reward(self, state: State) -> float:
+        """Reward of a non-terminal state (eq. 2 of the paper); 0 where the problem has none."""
+
+    def evaluate(self, state: State, solver: Any) -> Evaluation:
+        """Dynamic feasibility of a terminal state with ``solver``."""
+
+
+@dataclass
+class SearchResult:
+    """What a searcher returns for one task.
+
+    Attributes:
+        status: "found" (a feasible plan), or "no_plan" (budget, time limit or tree exhausted).
+        state: the feasible terminal state, or the best one checked, or None.
+        evaluation: the evaluation of ``state``.
+        n_checks: distinct complete plans checked by the solver (the budget unit).
+        n_iterations: search iterations (selection-expansion-rollout-backup).
+        time_s: wall time of the search, checks included.
+        stats: extra counters (tree size, time in checks, cache hits, ...).
+    """
+
+    status: str
+    state: State | None
+    evaluation: Evaluation | None
+    n_checks: int
+    n_iterations: int
+    time_s: float
+    stats: dict[str, float] = field(default_factory=dict)
