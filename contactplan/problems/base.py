@@ -71,3 +71,10 @@ class SearchResult:
     n_iterations: int
     time_s: float
     stats: dict[str, float] = field(default_factory=dict)
+
+
+class Searcher(Protocol):
+    """A search over a :class:`SearchProblem`; built once, run once per task."""
+
+    def search(self, problem: SearchProblem, solver: Any, *, rng: Any) -> SearchResult:
+        """Search ``problem``, checking complete sequences with ``solver``; ``rng`` is a numpy Generator."""
