@@ -1,0 +1,36 @@
+# The root config. Groups select one option each; experiments (+experiment=NAME) and sweeps (+sweep=NAME)
+# are deltas on top of this file and are not listed here.
+defaults:
+  - job: plan
+  - problem: cube
+  - robot: two_fingers
+  - searcher: mcts
+  - solver: object_admm
+  - logger: none
+  - override hydra/help: contactplan
+  - _self_
+
+name: default
+seed: 0
+trials: 1
+task_file: null
+
+hydra:
+  job:
+    name: contactplan
+    chdir: false
+    config:
+      override_dirname:
+        # Keys that never tell two runs of a sweep apart stay out of the sub-folder names; seed stays in.
+        exclude_keys:
+          - sweep
+          - logger
+          - logger.mode
+          - logger.project
+          - logger.tags
+          - logger.group
+  run:
+    dir: outputs/${job.name}/${name}/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: outputs/${job.name}/${name}/multirun_${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.override_dirname}

@@ -1,0 +1,2 @@
+# No experiment tracking: metrics go to metrics.json in the run directory only.
+name: none

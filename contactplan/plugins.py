@@ -1,0 +1,81 @@
+"""Loads the built-in components and every installed ``contactplan.plugins`` entry point."""
+
+from __future__ import annotations
+
+import importlib
+import logging
+from importlib.metadata import EntryPoint, entry_points
+
+log = logging.getLogger(__name__)
+
+ENTRY_POINT_GROUP = "contactplan.plugins"
+
+# Importing a module registers its components. A module that does not exist yet is skipped (logged at
+# debug level); an import error inside an existing module is raised.
+BUILTIN_MODULES: list[str] = [
+    "contactplan.loggers",
+    "contactplan.problems.cube.problem",
+    "contactplan.robots.fingers",
+    "contactplan.searchers.mcts",
+    "contactplan.solvers.object_admm",
+    "contactplan.jobs.plan",
+    "contactplan.jobs.benchmark",
+]
+
+
+class PluginError(RuntimeError):
+    """An installed plugin failed to load."""
+
+
+_loaded = False
+
+
+def plugin_entry_points() -> list[EntryPoint]:
+    """The installed entry points of group ``contactplan.plugins``, sorted by name."""
+    return sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda ep: ep.name)
+
+
+def _import_builtin(module: str) -> bool:
+    try:
+        importlib.import_module(module)
+    except ModuleNotFoundError as err:
+        # Only a missing module of our own list is tolerated, not a missing dependency inside it.
+        if err.name is not None and (module == err.name or module.startswith(err.name + ".")):
+            log.debug("built-in module %s does not exist; skipped", module)
+            return False
+        raise
+    return True
+
+
+def load_all(*, force: bool = False) -> list[str]:
+    """Import the built-in modules, then load every plugin entry point (once per process).
+
+    Args:
+        force: load again even if already loaded (registration is idempotent for the same objects).
+
+    Returns:
+        The names of the plugins (entry points) that were loaded.
+
+    Raises:
+        PluginError: a plugin's entry point failed to load; the message names the plugin.
+    """
+    global _loaded
+    eps = plugin_entry_points()
+    if _loaded and not force:
+        return [ep.name for ep in eps]
+    for module in BUILTIN_MODULES:
+        _import_builtin(module)
+    loaded = []
+    for ep in eps:
+        try:
+            ep.load()
+        except Exception as err:
+            dist = getattr(ep.dist, "name", None) or "unknown distribution"
+            raise PluginError(
+                f"contactplan plugin '{ep.name}' ({ep.value}, from {dist}) failed to load: "
+                f"{type(err).__name__}: {err}"
+            ) from err
+        loaded.append(ep.name)
+        log.debug("loaded plugin %s (%s)", ep.name, ep.value)
+    _loaded = True
+    return loaded

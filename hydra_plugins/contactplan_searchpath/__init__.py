@@ -1,0 +1,1 @@
+"""Hydra search-path plugin that adds each installed contactplan plugin's ``conf/`` folder."""
