@@ -1,0 +1,217 @@
+"""The cube manipulation problem: which finger touches which surface in each segment of a desired motion."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from contactplan.geometry import pose_to_matrix
+from contactplan.problems.base import Evaluation
+from contactplan.problems.cube.box import Box
+from contactplan.problems.cube.dynamics import ObjectDynamics, object_dynamics
+from contactplan.problems.cube.modes import FREE, Mode, successors
+from contactplan.problems.cube.motion import (
+    DEFAULT_RANGES,
+    DesiredTrajectory,
+    check_primitives,
+    classify_primitive,
+    desired_trajectory,
+    sample_key_poses,
+)
+from contactplan.registry import PROBLEMS
+
+
+@dataclass
+class CubeTask:
+    """One planning task: a desired motion of the box; implements the SearchProblem protocol.
+
+    A state is the tuple of modes chosen for the segments so far (a mode gives each finger a surface
+    index or FREE); the root is the empty tuple, with both fingers free before the first segment.
+    A state is terminal when every segment has a mode; the solver then checks it.
+    """
+
+    box: Box
+    trajectory: DesiredTrajectory
+    dynamics: ObjectDynamics
+    primitives: list[str]
+    seed: int | None
+    robot: Any = None
+    n_fingers: int = 2
+    reward_scale: float = 0.5
+    _reach: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
+    _can_break: np.ndarray | None = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        zero_acc = self.trajectory.zero_acceleration()
+        d = self.trajectory.contact_duration
+        self._can_break = zero_acc[::d]  # at the first step of each segment
+
+    # --------------------------------------------------------------- SearchProblem
+    @property
+    def n_segments(self) -> int:
+        return self.trajectory.n_segments
+
+    def root(self) -> tuple[Mode, ...]:
+        return ()
+
+    def is_terminal(self, state: tuple[Mode, ...]) -> bool:
+        return len(state) >= self.n_segments
+
+    def actions(self, state: tuple[Mode, ...]) -> Sequence[Mode]:
+        if self.is_terminal(state):
+            return ()
+        seg = len(state)
+        prev = state[-1] if state else (FREE,) * self.n_fingers
+        reach = self.reachable(seg)
+        return [
+            m
+            for m in successors(prev, bool(self._can_break[seg]), self.box.n_surfaces)
+            if all(s == FREE or reach[i, s] for i, s in enumerate(m))
+        ]
+
+    def step(self, state: tuple[Mode, ...], action: Mode) -> tuple[Mode, ...]:
+        return (*state, action)
+
+    def shaped_reward(self, state: tuple[Mode, ...]) -> float:
+        return 0.0
+
+    def evaluate(self, state: tuple[Mode, ...], solver: Any) -> Evaluation:
+        """Check the complete sequence with ``solver`` (e.g. ObjectADMM).
+
+        Reward: 1 for a feasible plan, else the mean over steps of exp(−e_t / reward_scale) with
+        e_t = ‖force residual‖ + ‖torque residual‖ / (half edge) (N), a partial credit for steps that balance.
+        """
+        sol = solver.solve(self.dynamics, self.step_surfaces(state))
+        if sol.converged:
+            reward = 1.0
+        else:
+            e = sol.force_residual + sol.torque_residual / (self.box.size[0] / 2)
+            e = np.where(np.isfinite(e), e, np.inf)
+            reward = float(np.mean(np.exp(-e / self.reward_scale)))
+        return Evaluation(reward=reward, feasible=sol.converged, solution=sol, time_s=sol.time_s)
+
+    # --------------------------------------------------------------- helpers
+    def step_surfaces(self, state: Sequence[Mode]) -> np.ndarray:
+        """(T, F) surface per step and finger (FREE = -1) of a complete state."""
+        if len(state) != self.n_segments:
+            raise ValueError(f"a complete plan has {self.n_segments} modes, got {len(state)}")
+        return np.repeat(np.array(state, dtype=int), self.trajectory.contact_duration, axis=0)
+
+    def reachable(self, segment: int) -> np.ndarray:
+        """(F, S) which surfaces each finger reaches at every step of ``segment`` (all True without a robot)."""
+        if segment not in self._reach:
+            if self.robot is None:
+                ok = np.ones((self.n_fingers, self.box.n_surfaces), dtype=bool)
+            else:
+                ok = np.ones((self.n_fingers, self.box.n_surfaces), dtype=bool)
+                for t in self.trajectory.segment_steps(segment):
+                    ok &= self.robot.reachable(self.trajectory.pose[t], self.box.centers, self.box.half_size)
+            self._reach[segment] = ok
+        return self._reach[segment]
+
+
+@PROBLEMS.register("cube")
+class CubeProblem:
+    """Two fingers and a box on a plane: draws or reads tasks and builds a :class:`CubeTask` for each.
+
+    Units: m, kg, s, N; poses [x, y, z, qx, qy, qz, qw] in the world frame (z up, ground at z = 0).
+    """
+
+    def __init__(
+        self,
+        *,
+        size: Sequence[float] = (0.1, 0.1, 0.1),
+        mass: float = 0.5,
+        mu: float = 0.8,
+        mu_env: float = 0.8,
+        gravity: float = 9.81,
+        surface_margin: float = 0.8,
+        dt: float = 0.1,
+        contact_duration: int = 1,
+        horizon: int | None = None,
+        primitives: Sequence[str] = ("S",),
+        static_modes: int = 3,
+        moving_modes: int = 7,
+        primitive_ranges: Mapping[str, Mapping[str, Sequence[float]]] | None = None,
+        initial_xy_range: float = 0.05,
+        initial_yaw_range_deg: float = 90.0,
+        xy_bound: float = 0.08,
+        reward_scale: float = 0.5,
+        robot: Any = None,
+    ) -> None:
+        self.box = Box(
+            size=tuple(float(s) for s in size),
+            mass=float(mass),
+            mu=float(mu),
+            mu_env=float(mu_env),
+            gravity=float(gravity),
+            surface_margin=float(surface_margin),
+        )
+        if not (isinstance(contact_duration, int) and contact_duration >= 1):
+            raise ValueError(f"problem.contact_duration must be an integer >= 1, got {contact_duration!r}")
+        if static_modes < 0 or moving_modes < 1:
+            raise ValueError("problem.static_modes must be >= 0 and problem.moving_modes >= 1")
+        if dt <= 0:
+            raise ValueError(f"problem.dt must be > 0, got {dt}")
+        self.primitives = check_primitives(primitives)
+        per_primitive = (static_modes + moving_modes) * contact_duration
+        if horizon is not None:
+            if horizon % contact_duration:
+                raise ValueError(
+                    f"problem.horizon={horizon} is not a multiple of problem.contact_duration={contact_duration}"
+                )
+            if horizon != per_primitive * len(self.primitives):
+                raise ValueError(
+                    f"problem.horizon={horizon} does not match {len(self.primitives)} primitive(s) of "
+                    f"(static_modes + moving_modes) * contact_duration = {per_primitive} steps"
+                )
+        ranges = {k: dict(v) for k, v in DEFAULT_RANGES.items()}
+        for prim, rng_cfg in (primitive_ranges or {}).items():
+            check_primitives([prim], "problem.primitive_ranges")
+            ranges[prim].update({k: tuple(v) for k, v in rng_cfg.items()})
+        self.ranges = ranges
+        self.dt, self.contact_duration = float(dt), int(contact_duration)
+        self.static_modes, self.moving_modes = int(static_modes), int(moving_modes)
+        self.initial_xy_range, self.initial_yaw_range_deg = float(initial_xy_range), float(initial_yaw_range_deg)
+        self.xy_bound, self.reward_scale = float(xy_bound), float(reward_scale)
+        self.robot = robot
+
+    def sample_task(self, rng: np.random.Generator, *, seed: int | None = None,
+                    primitives: Sequence[str] | None = None) -> CubeTask:
+        """Draw the initial pose and each primitive's goal from ``rng``."""
+        primitives = check_primitives(primitives or self.primitives)
+        key_poses = sample_key_poses(
+            rng,
+            primitives,
+            self.box,
+            ranges=self.ranges,
+            initial_xy_range=self.initial_xy_range,
+            initial_yaw_range_deg=self.initial_yaw_range_deg,
+            xy_bound=self.xy_bound,
+        )
+        return self.task(key_poses, primitives=primitives, seed=seed)
+
+    def task(self, key_poses: np.ndarray, *, primitives: Sequence[str] | None = None,
+             contact_duration: int | None = None, seed: int | None = None) -> CubeTask:
+        """The task through given key poses (K + 1, 7): the initial pose, then one pose per primitive."""
+        key_poses = np.asarray(key_poses, dtype=float)
+        d = self.contact_duration if contact_duration is None else int(contact_duration)
+        traj = desired_trajectory(
+            key_poses, dt=self.dt, contact_duration=d, static_modes=self.static_modes, moving_modes=self.moving_modes
+        )
+        if primitives is None:
+            mats = [pose_to_matrix(p) for p in key_poses]
+            primitives = [classify_primitive(a, b) for a, b in zip(mats[:-1], mats[1:])]
+        names = check_primitives(primitives, "task.primitives")
+        return CubeTask(
+            box=self.box,
+            trajectory=traj,
+            dynamics=object_dynamics(self.box, traj),
+            primitives=names,
+            seed=seed,
+            robot=self.robot,
+            reward_scale=self.reward_scale,
+        )

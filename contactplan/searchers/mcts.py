@@ -1,0 +1,212 @@
+"""Monte-Carlo tree search over discrete contact choices, generic over a SearchProblem."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Hashable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from contactplan.problems.base import Evaluation, SearchProblem, SearchResult
+from contactplan.registry import SEARCHERS
+
+
+@dataclass(eq=False)
+class Node:
+    """A tree node: a state, its children by action, and the statistics of the edge that leads to it."""
+
+    state: Hashable
+    parent: Node | None = None
+    prior: float = 1.0
+    visits: int = 0
+    value_sum: float = 0.0
+    children: dict[Hashable, Node] | None = None  # None until expanded
+    exhausted: bool = False  # every complete plan below has been checked (or it is a dead end)
+
+    @property
+    def q(self) -> float:
+        return self.value_sum / self.visits if self.visits else 0.0
+
+
+@SEARCHERS.register("mcts")
+class MCTS:
+    """MCTS with UCB1 (eq. 1) or PUCT selection, expansion through the problem's filters, rollouts, backup.
+
+    Each iteration: select down the tree (a node with unvisited children expands one of them first:
+    ``unvisited: random`` draws it, ``greedy`` takes the one with the highest ``problem.shaped_reward``;
+    PUCT scores unvisited children by their prior instead); expand the leaf; roll out with random legal
+    actions for ``rollout_depth`` actions (None: to a complete plan); a complete plan is checked by the
+    solver (cached: a plan is checked at most once and ``budget`` counts distinct checks), an incomplete
+    one scores ``problem.shaped_reward``; back the value up. With a ``model`` (learned guidance) the
+    priors and leaf value come from ``model.predict(problem, state, actions)``; without, the search is
+    MCTS^U: uniform prior, value 0. Stops at the first feasible plan, at the budget, at the time limit,
+    or when every plan has been checked.
+    """
+
+    def __init__(
+        self,
+        *,
+        budget: int = 100,
+        time_limit_s: float = 60.0,
+        selection: str = "ucb",
+        exploration: float = 0.5,
+        rollout_depth: int | None = None,
+        unvisited: str = "random",
+        max_iterations: int = 100_000,
+        model: Any = None,
+    ) -> None:
+        if not (isinstance(budget, int) and budget >= 1):
+            raise ValueError(f"searcher.budget must be an integer >= 1, got {budget!r}")
+        if not time_limit_s > 0:
+            raise ValueError(f"searcher.time_limit_s must be > 0, got {time_limit_s}")
+        if selection not in ("ucb", "puct"):
+            raise ValueError(f"searcher.selection must be 'ucb' or 'puct', got {selection!r}")
+        if unvisited not in ("random", "greedy"):
+            raise ValueError(f"searcher.unvisited must be 'random' or 'greedy', got {unvisited!r}")
+        if exploration < 0:
+            raise ValueError(f"searcher.exploration must be >= 0, got {exploration}")
+        if rollout_depth is not None and rollout_depth < 0:
+            raise ValueError(f"searcher.rollout_depth must be >= 0 or null, got {rollout_depth}")
+        self.budget, self.time_limit_s = budget, float(time_limit_s)
+        self.selection, self.exploration = selection, float(exploration)
+        self.rollout_depth, self.unvisited = rollout_depth, unvisited
+        self.max_iterations, self.model = int(max_iterations), model
+
+    def search(self, problem: SearchProblem, solver: Any, *, rng: np.random.Generator) -> SearchResult:
+        t0 = time.perf_counter()
+        cache: dict[Hashable, Evaluation] = {}
+        stats = {"check_time_s": 0.0, "cache_hits": 0.0, "nodes": 1.0, "dead_ends": 0.0}
+        root = Node(problem.root())
+        best: tuple[float, Hashable | None] = (-math.inf, None)
+        found: Hashable | None = None
+        it = 0
+
+        def check(state: Hashable) -> float:
+            nonlocal best, found
+            if state in cache:
+                stats["cache_hits"] += 1
+                return cache[state].reward
+            ev = problem.evaluate(state, solver)
+            cache[state] = ev
+            stats["check_time_s"] += ev.time_s
+            if ev.reward > best[0]:
+                best = (ev.reward, state)
+            if ev.feasible and found is None:
+                found = state
+            return ev.reward
+
+        while it < self.max_iterations and not root.exhausted:
+            if len(cache) >= self.budget or found is not None:
+                break
+            if time.perf_counter() - t0 > self.time_limit_s:
+                break
+            it += 1
+            node = self._select(root, problem, rng)
+            if problem.is_terminal(node.state):
+                value = check(node.state)
+                node.exhausted = True
+            else:
+                leaf_value = self._expand(node, problem)
+                stats["nodes"] += len(node.children or ())
+                if not node.children:
+                    stats["dead_ends"] += 1
+                    node.exhausted = True
+                    value = 0.0
+                else:
+                    child = self._first_visit(node, problem, rng)
+                    value = self._rollout(child, problem, solver, rng, check)
+                    if problem.is_terminal(child.state):
+                        child.exhausted = True
+                    node = child
+                    value = max(value, leaf_value) if self.model is not None else value
+            self._backup(node, value)
+
+        status = "found" if found is not None else "no_plan"
+        state = found if found is not None else best[1]
+        stats.update(
+            tree_exhausted=float(root.exhausted),
+            time_limit_hit=float(time.perf_counter() - t0 > self.time_limit_s),
+        )
+        return SearchResult(
+            status=status,
+            state=state,
+            evaluation=cache.get(state) if state is not None else None,
+            n_checks=len(cache),
+            n_iterations=it,
+            time_s=time.perf_counter() - t0,
+            stats=stats,
+        )
+
+    # ---------------------------------------------------------------- phases
+    def _select(self, node: Node, problem: SearchProblem, rng: np.random.Generator) -> Node:
+        """Descend while the node is expanded and all its (live) children have been visited."""
+        while node.children:
+            live = [c for c in node.children.values() if not c.exhausted]
+            if not live:
+                node.exhausted = True
+                return node
+            if self.selection == "ucb" and any(c.visits == 0 for c in live):
+                return node  # expansion picks one of the unvisited children
+            node = self._best_child(node, live)
+        return node
+
+    def _best_child(self, node: Node, live: list[Node]) -> Node:
+        total = sum(c.visits for c in node.children.values())
+        if self.selection == "ucb":
+            log_n = math.log(max(total, 1))
+            scores = [c.q + self.exploration * math.sqrt(log_n / c.visits) for c in live]
+        else:
+            root_n = math.sqrt(1 + total)
+            scores = [c.q + self.exploration * c.prior * root_n / (1 + c.visits) for c in live]
+        return live[int(np.argmax(scores))]
+
+    def _expand(self, node: Node, problem: SearchProblem) -> float:
+        """Add the children of ``node`` (once); return the model's value of the node (0 without a model)."""
+        if node.children is not None:
+            return 0.0
+        actions = list(problem.actions(node.state))
+        priors, value = None, 0.0
+        if self.model is not None and actions:
+            priors, value = self.model.predict(problem, node.state, actions)
+        node.children = {
+            a: Node(problem.step(node.state, a), parent=node,
+                    prior=float(priors[i]) if priors is not None else 1.0 / len(actions))
+            for i, a in enumerate(actions)
+        }
+        return float(value)
+
+    def _first_visit(self, node: Node, problem: SearchProblem, rng: np.random.Generator) -> Node:
+        """The child to simulate from: an unvisited one (random or greedy), else the best by the selection rule."""
+        live = [c for c in node.children.values() if not c.exhausted]
+        fresh = [c for c in live if c.visits == 0]
+        if not fresh:
+            return self._best_child(node, live) if live else next(iter(node.children.values()))
+        if self.selection == "puct":
+            return self._best_child(node, live)
+        if self.unvisited == "greedy":
+            return max(fresh, key=lambda c: problem.shaped_reward(c.state))
+        return fresh[int(rng.integers(len(fresh)))]
+
+    def _rollout(self, node: Node, problem: SearchProblem, solver: Any, rng: np.random.Generator, check) -> float:
+        state, depth = node.state, 0
+        while not problem.is_terminal(state) and (self.rollout_depth is None or depth < self.rollout_depth):
+            actions = problem.actions(state)
+            if not actions:
+                return 0.0
+            state = problem.step(state, actions[int(rng.integers(len(actions)))])
+            depth += 1
+        if problem.is_terminal(state):
+            return check(state)
+        return float(problem.shaped_reward(state))
+
+    @staticmethod
+    def _backup(node: Node | None, value: float) -> None:
+        while node is not None:
+            node.visits += 1
+            node.value_sum += value
+            if node.children and all(c.exhausted for c in node.children.values()):
+                node.exhausted = True
+            node = node.parent
