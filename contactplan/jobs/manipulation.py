@@ -1,0 +1,183 @@
+"""What the manipulation jobs share: building the components, planning one task, tables of results."""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig
+
+from contactplan.plan import check_manipulation_plan, manipulation_residuals, save_plan
+from contactplan.problems.cube.motion import check_primitives
+from contactplan.problems.cube.problem import CubeTask, plan_json
+from contactplan.registry import MODELS, PROBLEMS, ROBOTS, SEARCHERS, SOLVERS
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Components:
+    problem: Any
+    searcher: Any
+    solver: Any
+    planner: str
+
+
+def build_components(cfg: DictConfig) -> Components:
+    """Build robot, problem, solver and searcher from their config groups (fails early on bad values)."""
+    robot = ROBOTS.build(cfg.robot) if cfg.get("robot") is not None else None
+    problem = PROBLEMS.build(cfg.problem, robot=robot)
+    solver = SOLVERS.build(cfg.solver)
+    model = MODELS.build(cfg.model) if cfg.get("model") else None
+    searcher = SEARCHERS.build(cfg.searcher, model=model)
+    return Components(problem, searcher, solver, planner=f"{cfg.searcher.name}+{cfg.solver.name}")
+
+
+def task_seed(seed: int, group: int, trial: int) -> np.random.SeedSequence:
+    """The seed of trial ``trial`` of task group ``group``: every draw of a run follows from ``seed``."""
+    return np.random.SeedSequence([int(seed), int(group), int(trial)])
+
+
+def load_task_file(path: str | Path, problem: Any) -> list[CubeTask]:
+    """Tasks from a JSON list of {"key_poses": [[x, y, z, qx, qy, qz, qw], ...], "contact_duration": d}."""
+    path = Path(path)
+    try:
+        entries = json.loads(path.read_text())
+    except FileNotFoundError as err:
+        raise ValueError(f"task_file {path} does not exist") from err
+    except json.JSONDecodeError as err:
+        raise ValueError(f"task_file {path} is not JSON: {err}") from err
+    if not isinstance(entries, list) or not entries:
+        raise ValueError(f"task_file {path} must hold a non-empty JSON list of tasks")
+    tasks = []
+    for i, entry in enumerate(entries):
+        where = f"task_file {path}, task {i}"
+        if not isinstance(entry, dict) or "key_poses" not in entry:
+            raise ValueError(f"{where}: each task is an object with 'key_poses' (and 'contact_duration')")
+        poses = np.asarray(entry["key_poses"], dtype=float)
+        if poses.ndim != 2 or poses.shape[1] != 7 or len(poses) < 2:
+            raise ValueError(f"{where}: key_poses must be a list of at least 2 poses [x, y, z, qx, qy, qz, qw]")
+        d = entry.get("contact_duration", problem.contact_duration)
+        if not isinstance(d, int) or d < 1:
+            raise ValueError(f"{where}: contact_duration must be an integer >= 1, got {d!r}")
+        prims = entry.get("primitives")
+        if prims is not None:
+            check_primitives(prims, f"{where}: primitives")
+        try:
+            tasks.append(problem.task(poses, primitives=prims, contact_duration=d, seed=None))
+        except ValueError as err:
+            raise ValueError(f"{where}: {err}") from err
+    return tasks
+
+
+def plan_task(task: CubeTask, comp: Components, rng: np.random.Generator, *, force_tol: float,
+              torque_tol: float, plan_path: Path | None) -> dict[str, Any]:
+    """Search one task, write its plan file, check the plan independently; return one row of results.
+
+    The row's errors come from the plan file's own residual function (N, N·m); the ``valid`` flag is
+    the independent check of every rule of the plan format, and ``success`` needs both the searcher's
+    verdict and that check.
+    """
+    result = comp.searcher.search(task, comp.solver, rng=rng)
+    row: dict[str, Any] = {
+        "primitives": "+".join(task.primitives),
+        "seed": task.seed,
+        "status": result.status,
+        "time_s": result.time_s,
+        "checks": result.n_checks,
+        "iterations": result.n_iterations,
+        "check_time_s": result.stats.get("check_time_s", float("nan")),
+    }
+    sol = result.evaluation.solution if result.evaluation is not None else None
+    if sol is None:
+        row.update(success=False, valid=False, force_error=np.nan, torque_error=np.nan,
+                   force_error_max=np.nan, torque_error_max=np.nan, plan_file="")
+        return row
+    plan = plan_json(task, sol, planner=comp.planner, solve_time_s=result.time_s,
+                     feasible=result.status == "found")
+    plan["reported"]["n_checks"] = result.n_checks
+    plan["reported"]["status"] = result.status
+    ef, et = manipulation_residuals(plan)
+    violations = check_manipulation_plan(plan, force_tol=force_tol, torque_tol=torque_tol)
+    if result.status == "found" and violations:
+        log.warning("plan of task seed %s breaks the plan format: %s", task.seed, "; ".join(violations[:5]))
+    if plan_path is not None:
+        save_plan(plan, plan_path)
+    row.update(
+        success=result.status == "found" and not violations,
+        valid=not violations,
+        force_error=float(ef.mean()),
+        torque_error=float(et.mean()),
+        force_error_max=float(ef.max()),
+        torque_error_max=float(et.max()),
+        plan_file=str(plan_path.name) if plan_path is not None else "",
+        sequence=_sequence_text(result.state, task.trajectory.contact_duration) if result.state else "",
+    )
+    return row
+
+
+def _sequence_text(state: tuple, d: int) -> str:
+    """Modes as 'f0/f1' per segment with '-' for a free finger, e.g. '-/3 2/3 ...'."""
+    return " ".join("/".join("-" if s < 0 else str(s) for s in mode) for mode in state)
+
+
+SUMMARY_COLUMNS = [
+    "task", "trials", "success_rate", "time_mean_s", "time_worst_s", "checks_mean",
+    "force_err_mean_N", "force_err_worst_N", "torque_err_mean_Nm", "torque_err_worst_Nm",
+    "force_err_mean_mps2", "force_err_worst_mps2", "torque_err_mean_radps2", "torque_err_worst_radps2",
+]
+
+
+def summarise(name: str, rows: list[dict[str, Any]], mass: float, inertia: float) -> dict[str, Any]:
+    """One table row per task group: success rate, time (all trials), errors (successful trials only).
+
+    Errors: the mean over trials of each plan's mean residual, and the worst trial's mean residual;
+    the ``*_mps2`` and ``*_radps2`` columns divide by the mass and the inertia as the paper's tables do.
+    """
+    times = np.array([r["time_s"] for r in rows])
+    ok = [r for r in rows if r["success"]]
+    fe = np.array([r["force_error"] for r in ok]) if ok else np.array([np.nan])
+    te = np.array([r["torque_error"] for r in ok]) if ok else np.array([np.nan])
+    return {
+        "task": name,
+        "trials": len(rows),
+        "success_rate": len(ok) / max(len(rows), 1),
+        "time_mean_s": float(times.mean()),
+        "time_worst_s": float(times.max()),
+        "checks_mean": float(np.mean([r["checks"] for r in rows])),
+        "force_err_mean_N": float(fe.mean()),
+        "force_err_worst_N": float(fe.max()),
+        "torque_err_mean_Nm": float(te.mean()),
+        "torque_err_worst_Nm": float(te.max()),
+        "force_err_mean_mps2": float(fe.mean() / mass),
+        "force_err_worst_mps2": float(fe.max() / mass),
+        "torque_err_mean_radps2": float(te.mean() / inertia),
+        "torque_err_worst_radps2": float(te.max() / inertia),
+    }
+
+
+def write_table(rows: list[dict[str, Any]], columns: list[str], path_stem: Path) -> str:
+    """Write rows as ``<stem>.csv`` and ``<stem>.md``; return the Markdown."""
+    path_stem.parent.mkdir(parents=True, exist_ok=True)
+    with open(path_stem.with_suffix(".csv"), "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
+        writer.writeheader()
+        writer.writerows(rows)
+    md = "| " + " | ".join(columns) + " |\n|" + "---|" * len(columns) + "\n"
+    for row in rows:
+        md += "| " + " | ".join(_fmt(row.get(c, "")) for c in columns) + " |\n"
+    path_stem.with_suffix(".md").write_text(md)
+    return md
+
+
+def _fmt(value: Any) -> str:
+    if isinstance(value, float):
+        if np.isnan(value):
+            return "—"
+        return f"{value:.4g}" if abs(value) >= 1e-3 or value == 0 else f"{value:.2e}"
+    return str(value)

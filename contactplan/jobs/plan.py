@@ -1,0 +1,61 @@
+"""Job ``plan``: plan the contacts of one cube task (or every task of a task file) and write its plan."""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig
+
+from contactplan.jobs.manipulation import build_components, load_task_file, plan_task, task_seed, write_table
+from contactplan.registry import JOBS
+
+log = logging.getLogger(__name__)
+
+PLAN_COLUMNS = ["primitives", "seed", "status", "valid", "time_s", "checks", "force_error", "torque_error",
+                "force_error_max", "torque_error_max", "sequence", "plan_file"]
+
+
+@JOBS.register("plan")
+def plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
+    """Plan one task drawn from ``seed`` (or each task of ``task_file``); write plans/, a table and a plot.
+
+    Metrics: ``plan/found``, ``plan/valid``, ``plan/solve_time_s``, ``plan/checks``, ``plan/force_error_N``,
+    ``plan/torque_error_Nm`` (means over the tasks of the run).
+    """
+    from contactplan.viz.manipulation import plot_plan
+
+    comp = build_components(cfg)
+    if cfg.get("task_file"):
+        tasks = load_task_file(cfg.task_file, comp.problem)
+    else:
+        rng = np.random.default_rng(task_seed(cfg.seed, 0, 0))
+        tasks = [comp.problem.sample_task(rng, seed=int(cfg.seed))]
+    rows = []
+    for i, task in enumerate(tasks):
+        rng = np.random.default_rng(task_seed(cfg.seed, 1, i))
+        plan_path = run_dir / "plans" / f"task_{i:03d}.json"
+        row = plan_task(task, comp, rng, force_tol=cfg.job.force_tol, torque_tol=cfg.job.torque_tol,
+                        plan_path=plan_path)
+        rows.append(row)
+        log.info("task %d (%s): %s in %.3f s, %d checks", i, row["primitives"], row["status"], row["time_s"],
+                 row["checks"])
+        if cfg.job.plot and row["plan_file"]:
+            png = plot_plan(plan_path, run_dir / "plots" / f"task_{i:03d}.png")
+            logger.log_image(f"plan/task_{i:03d}", png)
+    md = write_table(rows, PLAN_COLUMNS, run_dir / "plan_summary")
+    print(md, end="")
+    logger.log_table("plan/summary", PLAN_COLUMNS, [[r.get(c, "") for c in PLAN_COLUMNS] for r in rows])
+    found = [r for r in rows if r["status"] == "found"]
+    metrics = {
+        "plan/tasks": float(len(rows)),
+        "plan/found": float(np.mean([r["status"] == "found" for r in rows])),
+        "plan/valid": float(np.mean([r["valid"] for r in rows])),
+        "plan/solve_time_s": float(np.mean([r["time_s"] for r in rows])),
+        "plan/checks": float(np.mean([r["checks"] for r in rows])),
+        "plan/force_error_N": float(np.mean([r["force_error"] for r in found])) if found else float("nan"),
+        "plan/torque_error_Nm": float(np.mean([r["torque_error"] for r in found])) if found else float("nan"),
+    }
+    return {k: v for k, v in metrics.items() if np.isfinite(v)}
