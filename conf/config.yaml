@@ -21,9 +21,11 @@ hydra:
     chdir: false
     config:
       override_dirname:
-        # Keys that never tell two runs of a sweep apart stay out of the sub-folder names; seed stays in.
+        # Keys that do not tell two runs of a sweep apart stay out of the sub-folder names (seed stays in);
+        # job.objective is a metric name with a '/', which would nest folders.
         exclude_keys:
           - sweep
+          - job.objective
           - logger
           - logger.mode
           - logger.project

@@ -1,0 +1,37 @@
+# The README's commands. Each target makes .venv on first use (torch first and pinned, then the package
+# and the example plugin, editable); the stamp file keeps a second `make` from reinstalling.
+PYTHON ?= $(shell command -v python3.11 2>/dev/null || command -v python3)
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.contactplan-installed
+ARGS   ?=
+
+.PHONY: setup run test test-fast bench lint
+
+setup: $(STAMP)
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+
+# torch goes first: anything that needs torch would otherwise pull a CUDA build of a newer torch.
+$(STAMP): $(BIN)/python pyproject.toml plugins/contactplan_example/pyproject.toml
+	$(BIN)/python -m pip install torch==2.13.0
+	$(BIN)/python -m pip install -e '.[dev]'
+	$(BIN)/python -m pip install -e plugins/contactplan_example
+	touch $@
+
+run: $(STAMP)  ## the default experiment; extra overrides with ARGS="key=value ..."
+	$(BIN)/python -m contactplan $(ARGS)
+
+test: $(STAMP)
+	OMP_NUM_THREADS=1 $(BIN)/pytest -q
+
+test-fast: $(STAMP)
+	OMP_NUM_THREADS=1 $(BIN)/pytest -q -m "not slow"
+
+bench: $(STAMP)
+	OMP_NUM_THREADS=1 $(BIN)/python -m contactplan +experiment=manip_primitives trials=10 logger=none
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
