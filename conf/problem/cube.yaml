@@ -22,3 +22,4 @@ initial_xy_range: 0.05
 initial_yaw_range_deg: 90.0
 xy_bound: 0.08
 reward_scale: 0.5    # N: partial credit exp(-residual / scale) per step of an infeasible plan
+reward: residual     # residual | integration (the reference code's roll-forward reward)

@@ -104,3 +104,16 @@ def test_box_qp_matches_proxsuite():
 def test_bad_parameters_are_refused(key, value):
     with pytest.raises(ValueError, match=key):
         ObjectADMM(**{key: value})
+
+
+def test_a_feasible_plan_tracks_the_motion_when_rolled_forward_and_an_infeasible_one_does_not():
+    from contactplan.problems.cube.rollout import integration_reward, segment_tracking_errors
+
+    task = _lift_task()
+    good = ObjectADMM().solve(task.dynamics, _sequence(task, [(0, FREE)] + [(0, 1)] * 9))
+    bad = ObjectADMM().solve(task.dynamics, _sequence(task, [(4, FREE)] * 10))
+    err_good = segment_tracking_errors(task.trajectory, task.dynamics, good)
+    err_bad = segment_tracking_errors(task.trajectory, task.dynamics, bad)
+    # the feasible plan stays within the reference's 3 cm acceptance (what is left is the Euler step's error)
+    assert err_good.max() < 0.01 and integration_reward(err_good) > 0.8
+    assert err_bad.max() > 0.05 and integration_reward(err_bad) < 0

@@ -13,6 +13,7 @@ from contactplan.problems.base import Evaluation
 from contactplan.problems.cube.box import Box
 from contactplan.problems.cube.dynamics import ObjectDynamics, object_dynamics
 from contactplan.problems.cube.modes import FREE, Mode, successors
+from contactplan.problems.cube.rollout import integration_reward, segment_tracking_errors
 from contactplan.problems.cube.motion import (
     DEFAULT_RANGES,
     DesiredTrajectory,
@@ -41,6 +42,7 @@ class CubeTask:
     robot: Any = None
     n_fingers: int = 2
     reward_scale: float = 0.5
+    reward: str = "residual"
     _reach: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
     _can_break: np.ndarray | None = field(default=None, repr=False)
 
@@ -81,12 +83,16 @@ class CubeTask:
     def evaluate(self, state: tuple[Mode, ...], solver: Any) -> Evaluation:
         """Check the complete sequence with ``solver`` (e.g. ObjectADMM).
 
-        Reward: 1 for a feasible plan, else the mean over steps of exp(−e_t / reward_scale) with
-        e_t = ‖force residual‖ + ‖torque residual‖ / (half edge) (N), a partial credit for steps that balance.
+        Reward: 1 for a feasible plan; else, with ``reward: residual``, the mean over steps of
+        exp(−e_t / reward_scale) with e_t = ‖force residual‖ + ‖torque residual‖ / (half edge) (N), a partial
+        credit for the steps that balance; with ``reward: integration`` the reference code's reward of the
+        object rolled forward under the planned wrench (``rollout.integration_reward``).
         """
         sol = solver.solve(self.dynamics, self.step_surfaces(state))
         if sol.converged:
             reward = 1.0
+        elif self.reward == "integration":
+            reward = integration_reward(segment_tracking_errors(self.trajectory, self.dynamics, sol))
         else:
             e = sol.force_residual + sol.torque_residual / (self.box.size[0] / 2)
             e = np.where(np.isfinite(e), e, np.inf)
@@ -140,6 +146,7 @@ class CubeProblem:
         initial_yaw_range_deg: float = 90.0,
         xy_bound: float = 0.08,
         reward_scale: float = 0.5,
+        reward: str = "residual",
         robot: Any = None,
     ) -> None:
         self.box = Box(
@@ -177,6 +184,9 @@ class CubeProblem:
         self.static_modes, self.moving_modes = int(static_modes), int(moving_modes)
         self.initial_xy_range, self.initial_yaw_range_deg = float(initial_xy_range), float(initial_yaw_range_deg)
         self.xy_bound, self.reward_scale = float(xy_bound), float(reward_scale)
+        if reward not in ("residual", "integration"):
+            raise ValueError(f"problem.reward must be 'residual' or 'integration', got {reward!r}")
+        self.reward = reward
         self.robot = robot
 
     def sample_task(self, rng: np.random.Generator, *, seed: int | None = None,
@@ -214,6 +224,7 @@ class CubeProblem:
             seed=seed,
             robot=self.robot,
             reward_scale=self.reward_scale,
+            reward=self.reward,
         )
 
 
