@@ -113,3 +113,6 @@ class WandbLogger:
         if not self._finished:
             self._finished = True
             self._run.finish()
+            # finish() can return before wandb's service has closed the run's .wandb file; teardown waits
+            # for it, so the offline run is complete on disk when the process (or a test) goes on.
+            self._wandb.teardown()
