@@ -146,8 +146,9 @@ class ObjectADMM:
         u[fixed] = np.clip(u[fixed], -bound[fixed], bound[fixed])
         for _ in range(4):
             free = ~fixed
-            rhs = -g[free] - H[np.ix_(free, fixed)] @ u[fixed]
-            u[free] = np.linalg.solve(H[np.ix_(free, free)], rhs)
+            H_free = H[free]
+            rhs = -g[free] - H_free[:, fixed] @ u[fixed]
+            u[free] = np.linalg.solve(H_free[:, free], rhs)
             over = free & (np.abs(u) > bound)
             if over.any():
                 u[over] = np.clip(u[over], -bound[over], bound[over])
@@ -225,6 +226,7 @@ class ObjectADMM:
             t_r, i_r = np.argwhere(run == r)[0]
             run_extent[r] = box.half_extents[surfaces[t_r, i_r]]
         bound = run_extent[:n_runs].reshape(-1)
+        cols = 2 * np.maximum(run, 0)  # first u column of each (step, finger)
 
         n = 3 * F + setup.env_cols.shape[2]
         rho, sigma, L = self.rho, self.sigma, self.torque_scale
@@ -271,7 +273,7 @@ class ObjectADMM:
             # u-step: locations from the torque rows, forces fixed
             if n_runs:
                 u_old = u
-                u = self._location_step(x, A, b, y, frames, tangents, run, n_runs, u, bound)
+                u = self._location_step(x, A, b, y, frames, tangents, on, cols, n_runs, u, bound)
             fill_torque_rows(points(u))
             # dual updates
             h = np.einsum("tij,tj->ti", A, x) - b
@@ -315,31 +317,27 @@ class ObjectADMM:
             time_s=time.perf_counter() - t0,
         )
 
-    def _location_step(self, x, A, b, y, frames, tangents, run, n_runs, u_prev, bound) -> np.ndarray:
-        """Box QP in the run locations u (R, 2) with the forces x fixed: the torque rows are affine in u."""
-        T = len(x)
-        F = run.shape[1]
+    def _location_step(self, x, A, b, y, frames, tangents, on, cols, n_runs, u_prev, bound) -> np.ndarray:
+        """Box QP in the run locations u (R, 2) with the forces x fixed: the torque rows are affine in u.
+
+        With f the object-frame finger force, the torque of a point c + T u is c × f − [f]× T u, so the
+        torque rows read g0 + B u with B (T, 3, 2R) scattering −[f]× T / L into the columns of each run.
+        """
+        T, F = on.shape
         L = self.torque_scale
-        # residual of the torque rows with every point at its surface centre (u = 0)
-        g0 = np.einsum("tij,tj->ti", A[:, 3:], x) - b[:, 3:] + y[:, 3:]
-        Bs, idx = [], []
-        for i in range(F):
-            f_obj = np.einsum("tij,tj->ti", frames[:, i], x[:, 3 * i : 3 * i + 3])
-            B = -skew(f_obj) @ tangents[:, i] / L  # (T, 3, 2): d(torque)/d(u)
-            Bs.append(np.where((run[:, i] >= 0)[:, None, None], B, 0.0))
-            idx.append(np.maximum(run[:, i], 0))
-        # g0 includes the current u; remove it so that the model is g0' + Σ B u
-        for i in range(F):
-            g0 = g0 - np.einsum("tij,tj->ti", Bs[i], u_prev[idx[i]])
-        H = np.zeros((n_runs, 2, n_runs, 2))
-        g = np.zeros((n_runs, 2))
-        for i in range(F):
-            np.add.at(g, idx[i], np.einsum("tji,tj->ti", Bs[i], g0))
-            for j in range(F):
-                np.add.at(H, (idx[i], slice(None), idx[j]), np.einsum("tki,tkj->tij", Bs[i], Bs[j]))
         n = 2 * n_runs
-        H = self.rho * H.reshape(n, n) + self.location_prox * np.eye(n)
-        g = self.rho * g.reshape(n) - self.location_prox * u_prev.reshape(n)
+        f_obj = np.einsum("tfij,tfj->tfi", frames, x[:, : 3 * F].reshape(T, F, 3))
+        Bf = -np.einsum("tfij,tfjk->tfik", skew(f_obj), tangents) / L  # (T, F, 3, 2)
+        B = np.zeros((T, 3, n))
+        t_on, f_on = np.nonzero(on)
+        c = cols[t_on, f_on]  # first column of each active (step, finger)
+        B[t_on, :, c] = Bf[t_on, f_on, :, 0]
+        B[t_on, :, c + 1] = Bf[t_on, f_on, :, 1]
+        u_vec = u_prev.reshape(n)
+        # torque residual at the current u, less its u part: the model's constant term
+        g0 = np.einsum("tij,tj->ti", A[:, 3:], x) - b[:, 3:] + y[:, 3:] - B @ u_vec
+        H = self.rho * np.einsum("tki,tkj->ij", B, B) + self.location_prox * np.eye(n)
+        g = self.rho * np.einsum("tki,tk->i", B, g0) - self.location_prox * u_vec
         return self._box_qp(H, g, bound).reshape(n_runs, 2)
 
 
