@@ -70,9 +70,7 @@ def quintic(tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return s, ds, dds
 
 
-def screw_motion(
-    T0: np.ndarray, T1: np.ndarray, tau: np.ndarray, duration: float
-) -> dict[str, np.ndarray]:
+def screw_motion(T0: np.ndarray, T1: np.ndarray, tau: np.ndarray, duration: float) -> dict[str, np.ndarray]:
     """Sample the screw motion T(τ) = T0 · exp6(s(τ) · log6(T0⁻¹ T1)) with quintic time scaling.
 
     Args:
@@ -93,8 +91,9 @@ def screw_motion(
     R = T[:, :3, :3]
     v = np.einsum("kij,j->ki", R, nu) * sdot[:, None]
     w = np.einsum("kij,j->ki", R, om) * sdot[:, None]
-    a = np.einsum("kij,j->ki", R, np.cross(om, nu)) * (sdot**2)[:, None] + np.einsum(
-        "kij,j->ki", R, nu
-    ) * sddot[:, None]
+    a = (
+        np.einsum("kij,j->ki", R, np.cross(om, nu)) * (sdot**2)[:, None]
+        + np.einsum("kij,j->ki", R, nu) * sddot[:, None]
+    )
     dw = np.einsum("kij,j->ki", R, om) * sddot[:, None]
     return {"T": T, "v": v, "w": w, "a": a, "dw": dw}

@@ -1,4 +1,4 @@
-"""Job ``benchmark``: N seeded trials per task group (e.g. per primitive), tables of success, time and errors."""
+"""Job ``benchmark``: N seeded trials per task group: tables of success, time and errors."""
 
 from __future__ import annotations
 
@@ -24,8 +24,22 @@ from contactplan.registry import JOBS
 
 log = logging.getLogger(__name__)
 
-TRIAL_COLUMNS = ["task", "trial", "seed", "status", "valid", "time_s", "checks", "check_time_s", "force_error",
-                 "torque_error", "force_error_max", "torque_error_max", "sequence", "plan_file"]
+TRIAL_COLUMNS = [
+    "task",
+    "trial",
+    "seed",
+    "status",
+    "valid",
+    "time_s",
+    "checks",
+    "check_time_s",
+    "force_error",
+    "torque_error",
+    "force_error_max",
+    "torque_error_max",
+    "sequence",
+    "plan_file",
+]
 
 
 @JOBS.register("benchmark")
@@ -54,16 +68,22 @@ def benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, f
             for t in range(trials):
                 seq = task_seed(cfg.seed, g, t)
                 rng = np.random.default_rng(seq)
-                work.append((name, t, comp.problem.sample_task(rng, seed=int(seq.generate_state(1)[0]),
-                                                               primitives=prims)))
+                work.append(
+                    (
+                        name,
+                        t,
+                        comp.problem.sample_task(rng, seed=int(seq.generate_state(1)[0]), primitives=prims),
+                    )
+                )
     rows: list[dict[str, Any]] = []
     from tqdm import tqdm
 
     for name, t, task in tqdm(work, desc="benchmark", unit="task", disable=not cfg.job.progress):
         rng = np.random.default_rng(task_seed(cfg.seed, 10_000 + len(rows), t))
         plan_path = run_dir / "plans" / name / f"trial_{t:03d}.json"
-        row = plan_task(task, comp, rng, force_tol=cfg.job.force_tol, torque_tol=cfg.job.torque_tol,
-                        plan_path=plan_path)
+        row = plan_task(
+            task, comp, rng, force_tol=cfg.job.force_tol, torque_tol=cfg.job.torque_tol, plan_path=plan_path
+        )
         row.update(task=name, trial=t)
         rows.append(row)
         # keep what is done on disk as it comes, so an interrupted benchmark loses nothing

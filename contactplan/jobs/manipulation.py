@@ -61,7 +61,9 @@ def load_task_file(path: str | Path, problem: Any) -> list[CubeTask]:
             raise ValueError(f"{where}: each task is an object with 'key_poses' (and 'contact_duration')")
         poses = np.asarray(entry["key_poses"], dtype=float)
         if poses.ndim != 2 or poses.shape[1] != 7 or len(poses) < 2:
-            raise ValueError(f"{where}: key_poses must be a list of at least 2 poses [x, y, z, qx, qy, qz, qw]")
+            raise ValueError(
+                f"{where}: key_poses must be a list of at least 2 poses [x, y, z, qx, qy, qz, qw]"
+            )
         d = entry.get("contact_duration", problem.contact_duration)
         if not isinstance(d, int) or d < 1:
             raise ValueError(f"{where}: contact_duration must be an integer >= 1, got {d!r}")
@@ -75,8 +77,15 @@ def load_task_file(path: str | Path, problem: Any) -> list[CubeTask]:
     return tasks
 
 
-def plan_task(task: CubeTask, comp: Components, rng: np.random.Generator, *, force_tol: float,
-              torque_tol: float, plan_path: Path | None) -> dict[str, Any]:
+def plan_task(
+    task: CubeTask,
+    comp: Components,
+    rng: np.random.Generator,
+    *,
+    force_tol: float,
+    torque_tol: float,
+    plan_path: Path | None,
+) -> dict[str, Any]:
     """Search one task, write its plan file, check the plan independently; return one row of results.
 
     The row's errors come from the plan file's own residual function (N, N·m); the ``valid`` flag is
@@ -95,11 +104,19 @@ def plan_task(task: CubeTask, comp: Components, rng: np.random.Generator, *, for
     }
     sol = result.evaluation.solution if result.evaluation is not None else None
     if sol is None:
-        row.update(success=False, valid=False, force_error=np.nan, torque_error=np.nan,
-                   force_error_max=np.nan, torque_error_max=np.nan, plan_file="")
+        row.update(
+            success=False,
+            valid=False,
+            force_error=np.nan,
+            torque_error=np.nan,
+            force_error_max=np.nan,
+            torque_error_max=np.nan,
+            plan_file="",
+        )
         return row
-    plan = plan_json(task, sol, planner=comp.planner, solve_time_s=result.time_s,
-                     feasible=result.status == "found")
+    plan = plan_json(
+        task, sol, planner=comp.planner, solve_time_s=result.time_s, feasible=result.status == "found"
+    )
     plan["reported"]["n_checks"] = result.n_checks
     plan["reported"]["status"] = result.status
     ef, et = manipulation_residuals(plan)
@@ -127,9 +144,20 @@ def _sequence_text(state: tuple, d: int) -> str:
 
 
 SUMMARY_COLUMNS = [
-    "task", "trials", "success_rate", "time_mean_s", "time_worst_s", "checks_mean",
-    "force_err_mean_N", "force_err_worst_N", "torque_err_mean_Nm", "torque_err_worst_Nm",
-    "force_err_mean_mps2", "force_err_worst_mps2", "torque_err_mean_radps2", "torque_err_worst_radps2",
+    "task",
+    "trials",
+    "success_rate",
+    "time_mean_s",
+    "time_worst_s",
+    "checks_mean",
+    "force_err_mean_N",
+    "force_err_worst_N",
+    "torque_err_mean_Nm",
+    "torque_err_worst_Nm",
+    "force_err_mean_mps2",
+    "force_err_worst_mps2",
+    "torque_err_mean_radps2",
+    "torque_err_worst_radps2",
 ]
 
 

@@ -14,8 +14,20 @@ from contactplan.registry import JOBS
 
 log = logging.getLogger(__name__)
 
-PLAN_COLUMNS = ["primitives", "seed", "status", "valid", "time_s", "checks", "force_error", "torque_error",
-                "force_error_max", "torque_error_max", "sequence", "plan_file"]
+PLAN_COLUMNS = [
+    "primitives",
+    "seed",
+    "status",
+    "valid",
+    "time_s",
+    "checks",
+    "force_error",
+    "torque_error",
+    "force_error_max",
+    "torque_error_max",
+    "sequence",
+    "plan_file",
+]
 
 
 @JOBS.register("plan")
@@ -37,11 +49,18 @@ def plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]
     for i, task in enumerate(tasks):
         rng = np.random.default_rng(task_seed(cfg.seed, 1, i))
         plan_path = run_dir / "plans" / f"task_{i:03d}.json"
-        row = plan_task(task, comp, rng, force_tol=cfg.job.force_tol, torque_tol=cfg.job.torque_tol,
-                        plan_path=plan_path)
+        row = plan_task(
+            task, comp, rng, force_tol=cfg.job.force_tol, torque_tol=cfg.job.torque_tol, plan_path=plan_path
+        )
         rows.append(row)
-        log.info("task %d (%s): %s in %.3f s, %d checks", i, row["primitives"], row["status"], row["time_s"],
-                 row["checks"])
+        log.info(
+            "task %d (%s): %s in %.3f s, %d checks",
+            i,
+            row["primitives"],
+            row["status"],
+            row["time_s"],
+            row["checks"],
+        )
         if cfg.job.plot and row["plan_file"]:
             png = plot_plan(plan_path, run_dir / "plots" / f"task_{i:03d}.png")
             logger.log_image(f"plan/task_{i:03d}", png)

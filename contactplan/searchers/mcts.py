@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Hashable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -172,14 +172,17 @@ class MCTS:
         if self.model is not None and actions:
             priors, value = self.model.predict(problem, node.state, actions)
         node.children = {
-            a: Node(problem.step(node.state, a), parent=node,
-                    prior=float(priors[i]) if priors is not None else 1.0 / len(actions))
+            a: Node(
+                problem.step(node.state, a),
+                parent=node,
+                prior=float(priors[i]) if priors is not None else 1.0 / len(actions),
+            )
             for i, a in enumerate(actions)
         }
         return float(value)
 
     def _first_visit(self, node: Node, problem: SearchProblem, rng: np.random.Generator) -> Node:
-        """The child to simulate from: an unvisited one (random or greedy), else the best by the selection rule."""
+        """The child to simulate from: an unvisited one (random or greedy), else the best by selection."""
         live = [c for c in node.children.values() if not c.exhausted]
         fresh = [c for c in live if c.visits == 0]
         if not fresh:
@@ -190,7 +193,9 @@ class MCTS:
             return max(fresh, key=lambda c: problem.shaped_reward(c.state))
         return fresh[int(rng.integers(len(fresh)))]
 
-    def _rollout(self, node: Node, problem: SearchProblem, solver: Any, rng: np.random.Generator, check) -> float:
+    def _rollout(
+        self, node: Node, problem: SearchProblem, solver: Any, rng: np.random.Generator, check
+    ) -> float:
         state, depth = node.state, 0
         while not problem.is_terminal(state) and (self.rollout_depth is None or depth < self.rollout_depth):
             actions = problem.actions(state)

@@ -272,7 +272,6 @@ class ObjectADMM:
             z = self._project(shrink * (x + w).reshape(T, -1, 3), mu, radius, ray).reshape(T, n)
             # u-step: locations from the torque rows, forces fixed
             if n_runs:
-                u_old = u
                 u = self._location_step(x, A, b, y, frames, tangents, on, cols, n_runs, u, bound)
             fill_torque_rows(points(u))
             # dual updates
@@ -300,8 +299,9 @@ class ObjectADMM:
         forces = np.einsum("tij,tfj->tfi", dyn.R, forces_obj)
         env = z[:, 3 * F :].reshape(T, -1, 3)
         env_forces = np.where(
-            (setup.env_kind == 2)[..., None], env[..., :1] * dyn.env_slide_force, np.where(
-                (setup.env_kind == 1)[..., None], env, 0.0)
+            (setup.env_kind == 2)[..., None],
+            env[..., :1] * dyn.env_slide_force,
+            np.where((setup.env_kind == 1)[..., None], env, 0.0),
         )
         return ObjectSolution(
             surfaces=surfaces,
@@ -342,7 +342,7 @@ class ObjectADMM:
 
 
 def _contact_runs(surfaces: np.ndarray) -> np.ndarray:
-    """(T, F) index of the contact run (maximal stretch of steps on one surface) of each step, -1 where free."""
+    """(T, F) index of the contact run (longest stretch on one surface) of each step, -1 where free."""
     T, F = surfaces.shape
     run = np.full((T, F), -1)
     r = -1

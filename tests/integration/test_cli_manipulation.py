@@ -31,7 +31,9 @@ def test_another_seed_plans_another_task(tmp_path: Path):
 
 
 def test_benchmark_writes_tables_and_metrics(tmp_path: Path):
-    run = run_contactplan("+experiment=manip_primitives", "trials=2", "job.progress=false", run_dir=tmp_path / "r")
+    run = run_contactplan(
+        "+experiment=manip_primitives", "trials=2", "job.progress=false", run_dir=tmp_path / "r"
+    )
     for prim in ("S", "L", "R", "SC", "P"):
         assert run.metrics[f"{prim}/success_rate"] == 1.0
         assert run.metrics[f"{prim}/force_err_mean_N"] <= 0.005
@@ -47,8 +49,10 @@ def test_benchmark_writes_tables_and_metrics(tmp_path: Path):
 def test_task_file_plans_every_task(tmp_path: Path):
     tasks = [
         {"key_poses": [[0, 0, 0.05, 0, 0, 0, 1], [0, 0.06, 0.05, 0, 0, 0, 1]], "contact_duration": 1},
-        {"key_poses": [[0.01, 0, 0.05, 0, 0, 0, 1], [0.01, 0, 0.05, 0, 0, 0.3826834, 0.9238795]],
-         "contact_duration": 1},
+        {
+            "key_poses": [[0.01, 0, 0.05, 0, 0, 0, 1], [0.01, 0, 0.05, 0, 0, 0.3826834, 0.9238795]],
+            "contact_duration": 1,
+        },
     ]
     path = tmp_path / "tasks.json"
     path.write_text(json.dumps(tasks))
@@ -60,8 +64,13 @@ def test_task_file_plans_every_task(tmp_path: Path):
 
 
 def test_a_task_without_a_plan_is_a_result(tmp_path: Path):
-    run = run_contactplan("problem.primitives=[L]", "problem.mu=0.05", "searcher.budget=3", "job.plot=false",
-                          run_dir=tmp_path / "r")
+    run = run_contactplan(
+        "problem.primitives=[L]",
+        "problem.mu=0.05",
+        "searcher.budget=3",
+        "job.plot=false",
+        run_dir=tmp_path / "r",
+    )
     assert run.metrics["plan/found"] == 0.0
     assert "no_plan" in (tmp_path / "r" / "plan_summary.md").read_text()
 

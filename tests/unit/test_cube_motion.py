@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from contactplan.geometry import pose_to_matrix
 from contactplan.problems.cube.box import Box
 from contactplan.problems.cube.dynamics import object_dynamics
 from contactplan.problems.cube.motion import (
@@ -12,7 +13,6 @@ from contactplan.problems.cube.motion import (
     primitive_transform,
     sample_key_poses,
 )
-from contactplan.geometry import pose_to_matrix
 
 BOX = Box()
 

@@ -41,7 +41,9 @@ def test_search_plans_each_primitive_and_the_plan_validates(prim):
     task = problem.sample_task(rng, seed=7)
     result = MCTS(budget=100).search(task, ObjectADMM(), rng=rng)
     assert result.status == "found"
-    plan = plan_json(task, result.evaluation.solution, planner="mcts", solve_time_s=result.time_s, feasible=True)
+    plan = plan_json(
+        task, result.evaluation.solution, planner="mcts", solve_time_s=result.time_s, feasible=True
+    )
     assert check_manipulation_plan(plan, force_tol=0.005, torque_tol=5e-4) == []
 
 

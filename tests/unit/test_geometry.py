@@ -1,4 +1,4 @@
-"""SE(3) helpers: pose round trips, quintic scaling, and screw-motion velocities against finite differences."""
+"""SE(3) helpers: pose round trips, quintic scaling, screw-motion derivatives against finite differences."""
 
 import numpy as np
 import pytest

@@ -10,7 +10,9 @@ from contactplan.searchers.mcts import MCTS
 @pytest.mark.parametrize("selection", ["ucb", "puct"])
 def test_finds_the_only_feasible_sequence(selection):
     problem = ToyBits(n=6, target=(1, 0, 1, 1, 0, 0))
-    result = MCTS(budget=64, selection=selection, exploration=0.5).search(problem, None, rng=np.random.default_rng(0))
+    result = MCTS(budget=64, selection=selection, exploration=0.5).search(
+        problem, None, rng=np.random.default_rng(0)
+    )
     assert result.status == "found" and result.state == (1, 0, 1, 1, 0, 0)
     assert len(problem.checks) == len(set(problem.checks)) == result.n_checks
 
@@ -28,7 +30,7 @@ def test_exhausted_tree_stops_without_a_plan():
 
 
 def test_guided_search_beats_a_budget_that_random_draws_rarely_meet():
-    # the reward counts matching bits, so UCB climbs to the target faster than the 2^10 draws blind search needs
+    # the reward counts matching bits, so UCB climbs to the target faster than the 2^10 blind draws
     problem = ToyBits(n=10, target=(1,) * 10)
     result = MCTS(budget=300, exploration=0.3).search(problem, None, rng=np.random.default_rng(0))
     assert result.status == "found"

@@ -1,4 +1,4 @@
-"""Object ADMM: a known feasible sequence converges to forces that satisfy the physics; impossible ones do not."""
+"""Object ADMM: a feasible sequence converges to forces that satisfy the physics; impossible ones do not."""
 
 import numpy as np
 import pytest
@@ -82,8 +82,12 @@ def test_cone_projection_lands_in_the_set_and_is_idempotent():
     assert np.all(t <= 0.8 * p[..., 2] + 1e-12) and np.all(np.linalg.norm(p, axis=-1) <= 4 + 1e-12)
     assert np.allclose(ObjectADMM._project(p, mu, radius, ray), p)
     # a projection is the nearest point: no sampled point of the set is closer
-    samples = ObjectADMM._project(rng.normal(size=(2000, 1, 3)) * 3, np.full((2000, 1), 0.8),
-                                  np.full((2000, 1), 4.0), np.zeros((2000, 1), dtype=bool))[:, 0]
+    samples = ObjectADMM._project(
+        rng.normal(size=(2000, 1, 3)) * 3,
+        np.full((2000, 1), 0.8),
+        np.full((2000, 1), 4.0),
+        np.zeros((2000, 1), dtype=bool),
+    )[:, 0]
     for k in range(20):
         d_proj = np.linalg.norm(p[k, 0] - v[k, 0])
         assert np.all(np.linalg.norm(samples - v[k, 0], axis=1) >= d_proj - 1e-9)

@@ -89,7 +89,7 @@ class Box:
 
     @property
     def contact_frames(self) -> np.ndarray:
-        """(5, 3, 3) per surface the matrix [t1 t2 n] whose columns map a local force (t1, t2, n) to the object frame."""
+        """(5, 3, 3) per surface [t1 t2 n]: maps a local force (t1, t2, n) to the object frame."""
         return np.concatenate([self.tangents.transpose(0, 2, 1), self.normals[:, :, None]], axis=2)
 
     def surfaces_json(self) -> list[dict]:

@@ -1,4 +1,4 @@
-"""Newton-Euler data of the object along its desired trajectory: desired wrench and ground contacts per step."""
+"""Newton-Euler data of the object along its desired motion: wrench and ground contacts per step."""
 
 from __future__ import annotations
 

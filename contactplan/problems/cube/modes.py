@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from itertools import product
 
 FREE = -1
 Mode = tuple[int, ...]
 
 
-@lru_cache(maxsize=None)
+@cache
 def all_modes(n_fingers: int = 2, n_surfaces: int = 5) -> tuple[Mode, ...]:
-    """Every assignment of each finger to FREE or a surface, no surface shared: 31 for 2 fingers, 5 surfaces."""
+    """Every assignment of each finger to FREE or a surface, none shared: 31 for 2 fingers on 5 surfaces."""
     modes = []
     for mode in product(range(FREE, n_surfaces), repeat=n_fingers):
         used = [s for s in mode if s != FREE]
@@ -27,7 +27,7 @@ def transition_allowed(prev: Mode, nxt: Mode, *, can_break: bool) -> bool:
     a free finger may land on any surface the other finger does not hold; breaking needs
     ``can_break`` (zero desired acceleration at the first step of the new segment).
     """
-    changed = [i for i, (a, b) in enumerate(zip(prev, nxt)) if a != b]
+    changed = [i for i, (a, b) in enumerate(zip(prev, nxt, strict=True)) if a != b]
     if len(changed) > 1:
         return False
     if not changed:
@@ -38,7 +38,9 @@ def transition_allowed(prev: Mode, nxt: Mode, *, can_break: bool) -> bool:
     return True
 
 
-@lru_cache(maxsize=None)
+@cache
 def successors(prev: Mode, can_break: bool, n_surfaces: int = 5) -> tuple[Mode, ...]:
     """The modes that may follow ``prev``, in a fixed order."""
-    return tuple(m for m in all_modes(len(prev), n_surfaces) if transition_allowed(prev, m, can_break=can_break))
+    return tuple(
+        m for m in all_modes(len(prev), n_surfaces) if transition_allowed(prev, m, can_break=can_break)
+    )

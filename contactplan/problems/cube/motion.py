@@ -33,9 +33,7 @@ def check_primitives(primitives: Sequence[str], key: str = "problem.primitives")
     return primitives
 
 
-def primitive_transform(
-    primitive: str, params: Mapping[str, float], half_size: np.ndarray
-) -> np.ndarray:
+def primitive_transform(primitive: str, params: Mapping[str, float], half_size: np.ndarray) -> np.ndarray:
     """(4, 4) transform of the goal pose relative to the current one, in the current object frame.
 
     S/SC/R/L move and turn about the centre of mass; P pivots about the bottom edge at +x (a rotation
@@ -76,7 +74,9 @@ def sample_key_poses(
     T = np.eye(4)
     T[:2, 3] = rng.uniform(-initial_xy_range, initial_xy_range, size=2)
     T[2, 3] = box.half_size[2]
-    T[:3, :3] = exp3(np.array([0.0, 0.0, np.deg2rad(rng.uniform(-initial_yaw_range_deg, initial_yaw_range_deg))]))
+    T[:3, :3] = exp3(
+        np.array([0.0, 0.0, np.deg2rad(rng.uniform(-initial_yaw_range_deg, initial_yaw_range_deg))])
+    )
     poses = [matrix_to_pose(T)]
     for prim in primitives:
         for _ in range(max_tries):
@@ -85,7 +85,9 @@ def sample_key_poses(
             if np.all(np.abs(T_next[:2, 3]) <= xy_bound):
                 break
         else:
-            raise ValueError(f"no goal of primitive {prim} inside problem.xy_bound={xy_bound} in {max_tries} draws")
+            raise ValueError(
+                f"no goal of primitive {prim} inside problem.xy_bound={xy_bound} in {max_tries} draws"
+            )
         T = T_next
         poses.append(matrix_to_pose(T))
     return np.array(poses)
@@ -155,7 +157,9 @@ def desired_trajectory(
     n_static, n_moving = static_modes * d, moving_modes * d
     parts: dict[str, list[np.ndarray]] = {k: [] for k in ("T", "v", "w", "a", "dw")}
     for T0, T1 in zip(
-        (pose_to_matrix(p) for p in key_poses[:-1]), (pose_to_matrix(p) for p in key_poses[1:])
+        (pose_to_matrix(p) for p in key_poses[:-1]),
+        (pose_to_matrix(p) for p in key_poses[1:]),
+        strict=True,
     ):
         zeros = np.zeros((n_static, 3))
         parts["T"].append(np.repeat(T0[None], n_static, axis=0))

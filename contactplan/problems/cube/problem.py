@@ -13,7 +13,6 @@ from contactplan.problems.base import Evaluation
 from contactplan.problems.cube.box import Box
 from contactplan.problems.cube.dynamics import ObjectDynamics, object_dynamics
 from contactplan.problems.cube.modes import FREE, Mode, successors
-from contactplan.problems.cube.rollout import integration_reward, segment_tracking_errors
 from contactplan.problems.cube.motion import (
     DEFAULT_RANGES,
     DesiredTrajectory,
@@ -22,6 +21,7 @@ from contactplan.problems.cube.motion import (
     desired_trajectory,
     sample_key_poses,
 )
+from contactplan.problems.cube.rollout import integration_reward, segment_tracking_errors
 from contactplan.registry import PROBLEMS
 
 
@@ -107,7 +107,7 @@ class CubeTask:
         return np.repeat(np.array(state, dtype=int), self.trajectory.contact_duration, axis=0)
 
     def reachable(self, segment: int) -> np.ndarray:
-        """(F, S) which surfaces each finger reaches at every step of ``segment`` (all True without a robot)."""
+        """(F, S) which surfaces each finger reaches at every step of ``segment`` (all without a robot)."""
         if segment not in self._reach:
             if self.robot is None:
                 ok = np.ones((self.n_fingers, self.box.n_surfaces), dtype=bool)
@@ -168,7 +168,8 @@ class CubeProblem:
         if horizon is not None:
             if horizon % contact_duration:
                 raise ValueError(
-                    f"problem.horizon={horizon} is not a multiple of problem.contact_duration={contact_duration}"
+                    f"problem.horizon={horizon} is not a multiple of "
+                    f"problem.contact_duration={contact_duration}"
                 )
             if horizon != per_primitive * len(self.primitives):
                 raise ValueError(
@@ -182,15 +183,19 @@ class CubeProblem:
         self.ranges = ranges
         self.dt, self.contact_duration = float(dt), int(contact_duration)
         self.static_modes, self.moving_modes = int(static_modes), int(moving_modes)
-        self.initial_xy_range, self.initial_yaw_range_deg = float(initial_xy_range), float(initial_yaw_range_deg)
+        self.initial_xy_range, self.initial_yaw_range_deg = (
+            float(initial_xy_range),
+            float(initial_yaw_range_deg),
+        )
         self.xy_bound, self.reward_scale = float(xy_bound), float(reward_scale)
         if reward not in ("residual", "integration"):
             raise ValueError(f"problem.reward must be 'residual' or 'integration', got {reward!r}")
         self.reward = reward
         self.robot = robot
 
-    def sample_task(self, rng: np.random.Generator, *, seed: int | None = None,
-                    primitives: Sequence[str] | None = None) -> CubeTask:
+    def sample_task(
+        self, rng: np.random.Generator, *, seed: int | None = None, primitives: Sequence[str] | None = None
+    ) -> CubeTask:
         """Draw the initial pose and each primitive's goal from ``rng``."""
         primitives = check_primitives(primitives or self.primitives)
         key_poses = sample_key_poses(
@@ -204,17 +209,27 @@ class CubeProblem:
         )
         return self.task(key_poses, primitives=primitives, seed=seed)
 
-    def task(self, key_poses: np.ndarray, *, primitives: Sequence[str] | None = None,
-             contact_duration: int | None = None, seed: int | None = None) -> CubeTask:
+    def task(
+        self,
+        key_poses: np.ndarray,
+        *,
+        primitives: Sequence[str] | None = None,
+        contact_duration: int | None = None,
+        seed: int | None = None,
+    ) -> CubeTask:
         """The task through given key poses (K + 1, 7): the initial pose, then one pose per primitive."""
         key_poses = np.asarray(key_poses, dtype=float)
         d = self.contact_duration if contact_duration is None else int(contact_duration)
         traj = desired_trajectory(
-            key_poses, dt=self.dt, contact_duration=d, static_modes=self.static_modes, moving_modes=self.moving_modes
+            key_poses,
+            dt=self.dt,
+            contact_duration=d,
+            static_modes=self.static_modes,
+            moving_modes=self.moving_modes,
         )
         if primitives is None:
             mats = [pose_to_matrix(p) for p in key_poses]
-            primitives = [classify_primitive(a, b) for a, b in zip(mats[:-1], mats[1:])]
+            primitives = [classify_primitive(a, b) for a, b in zip(mats[:-1], mats[1:], strict=True)]
         names = check_primitives(primitives, "task.primitives")
         return CubeTask(
             box=self.box,
@@ -246,7 +261,11 @@ def plan_json(task: CubeTask, solution: Any, *, planner: str, solve_time_s: floa
                 step.append({"surface": None, "point": None, "force": None})
             else:
                 step.append(
-                    {"surface": s, "point": solution.points[t, i].tolist(), "force": solution.forces[t, i].tolist()}
+                    {
+                        "surface": s,
+                        "point": solution.points[t, i].tolist(),
+                        "force": solution.forces[t, i].tolist(),
+                    }
                 )
         contacts.append(step)
     env = [

@@ -1,4 +1,4 @@
-"""The reference code's integration test of a contact plan: roll the object forward under the planned wrench."""
+"""The reference code's integration test of a plan: roll the object forward under the planned wrench."""
 
 from __future__ import annotations
 
@@ -24,7 +24,9 @@ def segment_tracking_errors(traj: DesiredTrajectory, dyn: ObjectDynamics, soluti
     forces = solution.forces.sum(axis=1) + solution.env_forces.sum(axis=1)  # (T, 3) world
     lever_f = np.einsum("tij,tfj->tfi", traj.R, np.nan_to_num(solution.points))
     lever_e = np.einsum("tij,cj->tci", traj.R, box.corners)
-    torques = np.cross(lever_f, solution.forces).sum(axis=1) + np.cross(lever_e, solution.env_forces).sum(axis=1)
+    torques = np.cross(lever_f, solution.forces).sum(axis=1) + np.cross(lever_e, solution.env_forces).sum(
+        axis=1
+    )
     errors = []
     T = traj.n_steps
     for seg in range(traj.n_segments):
@@ -38,11 +40,13 @@ def segment_tracking_errors(traj: DesiredTrajectory, dyn: ObjectDynamics, soluti
             alpha = np.linalg.solve(I_w, torques[t] - np.cross(w, I_w @ w))
             v, w = v + dt * a, w + dt * alpha
             p, R = p + dt * v, exp3(dt * w) @ R
-        errors.append(np.linalg.norm(p - traj.position[t_end]) + 0.1 * np.linalg.norm(log3(R.T @ traj.R[t_end])))
+        errors.append(
+            np.linalg.norm(p - traj.position[t_end]) + 0.1 * np.linalg.norm(log3(R.T @ traj.R[t_end]))
+        )
     return np.array(errors)
 
 
 def integration_reward(errors: np.ndarray, accept: float = ACCEPT_ERROR_M) -> float:
-    """The reference's reward: mean over segments of (e^{accept − err} − 1) / (e^{accept} − 1), clipped at −1."""
+    """Reference reward: mean over segments of (e^{accept − err} − 1) / (e^{accept} − 1), clipped at −1."""
     r = (np.exp(accept - errors) - 1.0) / (np.exp(accept) - 1.0)
     return float(np.mean(np.maximum(r, -1.0)))
