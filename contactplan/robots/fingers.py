@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import logging
 from collections.abc import Sequence
 from typing import Any
 
@@ -11,7 +10,6 @@ import numpy as np
 from contactplan.registry import ROBOTS
 from contactplan.robots.assets import fingerpro_urdf
 
-logger = logging.getLogger(__name__)
 
 TIP_FRAME = "finger_tip_link"
 """Name of the fingertip frame in the FingerPro URDF (origin at the centre of the 1 cm tip sphere)."""
@@ -112,7 +110,6 @@ class TwoFingerPlatform:
         ik_damping: damping eps of the pseudo-inverse J^T (J J^T + eps I)^-1 (SPEC: 1e-3).
         ik_max_iters: damped Newton iterations per IK attempt (SPEC: 100).
         collision_depth: deepest allowed penetration of a non-tip link into the object, m (SPEC: 0.03).
-        **unused: runtime dependencies meant for other components; ignored.
 
     Attributes:
         n_fingers: 2.
@@ -133,7 +130,6 @@ class TwoFingerPlatform:
         ik_damping: float = 1e-3,
         ik_max_iters: int = 100,
         collision_depth: float = 0.03,
-        **unused: Any,
     ) -> None:
         positions = np.asarray(base_positions, dtype=float)
         if positions.shape != (self.n_fingers, 3) or not np.all(np.isfinite(positions)):
@@ -153,8 +149,6 @@ class TwoFingerPlatform:
             raise ValueError(f"robot.ik_max_iters must be an integer >= 1, got {ik_max_iters!r}")
         if not np.isfinite(collision_depth) or collision_depth < 0:
             raise ValueError(f"robot.collision_depth must be >= 0, got {collision_depth!r}")
-        if unused:
-            logger.debug("two_fingers ignores %s", sorted(unused))
 
         self.base_positions = positions
         self.base_yaws_deg = yaws

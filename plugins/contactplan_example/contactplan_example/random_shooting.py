@@ -24,7 +24,7 @@ class RandomShooting:
         budget: most distinct complete sequences checked by the solver (>= 1).
         time_limit_s: wall-clock limit of one search in s, checks included (> 0).
         max_draws: most sequences drawn, dead ends and repeats included (>= 1).
-        **unused_runtime_deps: runtime dependencies given to every searcher (``model``, ...); unused.
+        model: the learned guidance every searcher is given; random shooting draws without it.
     """
 
     def __init__(
@@ -33,7 +33,7 @@ class RandomShooting:
         budget: int = 100,
         time_limit_s: float = 60.0,
         max_draws: int = 10000,
-        **unused_runtime_deps: Any,
+        model: Any = None,
     ) -> None:
         if int(budget) != budget or budget < 1:
             raise ValueError(f"searcher.budget must be an integer >= 1, got {budget!r}")
