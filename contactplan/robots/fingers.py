@@ -10,7 +10,6 @@ import numpy as np
 from contactplan.registry import ROBOTS
 from contactplan.robots.assets import fingerpro_urdf
 
-
 TIP_FRAME = "finger_tip_link"
 """Name of the fingertip frame in the FingerPro URDF (origin at the centre of the 1 cm tip sphere)."""
 BASE_FRAME = "finger_base_link"
