@@ -12,11 +12,13 @@ from omegaconf import DictConfig
 
 from contactplan.jobs.manipulation import (
     SUMMARY_COLUMNS,
+    TIMING_COLUMNS,
     build_components,
     load_task_file,
     plan_task,
     summarise,
     task_seed,
+    timing_summary,
     write_table,
 )
 from contactplan.problems.cube.motion import check_primitives
@@ -47,7 +49,8 @@ def benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, f
     """Run ``trials`` tasks of each group of ``job.tasks`` (a group is a list of concatenated primitives).
 
     Task t of group g is drawn from SeedSequence([seed, g, t]); with ``task_file`` its tasks form one
-    group instead. Writes ``trials.{csv,md}``, ``summary.{csv,md}``, ``plans/<group>/trial_XXX.json``.
+    group instead. Writes ``trials.{csv,md}``, ``summary.{csv,md}``, ``timing.{csv,md}`` and
+    ``plans/<group>/trial_XXX.json``.
     Metrics per group G: ``G/success_rate``, ``G/time_mean_s``, ``G/time_worst_s``, ``G/force_err_mean_N``,
     ... (the summary columns), plus ``all/success_rate`` and ``all/time_mean_s``.
     """
@@ -94,6 +97,9 @@ def benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, f
     inertia = float(box.inertia[0, 0])
     summary = [summarise(n, [r for r in rows if r["task"] == n], box.mass, inertia) for n in names]
     md = write_table(summary, SUMMARY_COLUMNS, run_dir / "summary")
+    timing = [timing_summary(n, [r for r in rows if r["task"] == n]) for n in names]
+    md += "\nWhere the time goes (median seconds per trial):\n\n"
+    md += write_table(timing, TIMING_COLUMNS, run_dir / "timing")
     print(md, end="")
     logger.log_table("benchmark/summary", SUMMARY_COLUMNS, [[s[c] for c in SUMMARY_COLUMNS] for s in summary])
     logger.log_table("benchmark/trials", TRIAL_COLUMNS, [[r.get(c, "") for c in TRIAL_COLUMNS] for r in rows])

@@ -102,6 +102,13 @@ def plan_task(
         "iterations": result.n_iterations,
         "check_time_s": result.stats.get("check_time_s", float("nan")),
     }
+    reach = task.timing.get("reachability_s", 0.0)
+    check = row["check_time_s"]
+    row.update(
+        search_time_s=result.time_s - check - reach,
+        reachability_time_s=reach,
+        **{f"{k}": v for k, v in task.timing.items() if k.startswith("solver_")},
+    )
     sol = result.evaluation.solution if result.evaluation is not None else None
     if sol is None:
         row.update(
@@ -186,6 +193,42 @@ def summarise(name: str, rows: list[dict[str, Any]], mass: float, inertia: float
         "force_err_worst_mps2": float(fe.max() / mass),
         "torque_err_mean_radps2": float(te.mean() / inertia),
         "torque_err_worst_radps2": float(te.max() / inertia),
+    }
+
+
+TIMING_COLUMNS = [
+    "task",
+    "time_median_s",
+    "search_s",
+    "reachability_s",
+    "solver_setup_s",
+    "solver_force_step_s",
+    "solver_projection_s",
+    "solver_location_qp_s",
+    "solver_other_s",
+]
+
+
+def timing_summary(name: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Where one group's time goes: medians over trials of the seconds per trial in each part.
+
+    search: the tree (selection, expansion, rollouts, backup) less the reachability checks; reachability:
+    IK and link-collision tests of the robot; solver_*: the ADMM's set-up, force step (batched linear
+    solves), projection onto the friction sets, location QP, and the rest (residual checks, results).
+    """
+
+    def med(key: str) -> float:
+        return float(np.median([r.get(key, 0.0) for r in rows]))
+
+    phases = ["solver_setup_s", "solver_force_step_s", "solver_projection_s", "solver_location_qp_s"]
+    other = [r["check_time_s"] - sum(r.get(k, 0.0) for k in phases) for r in rows]
+    return {
+        "task": name,
+        "time_median_s": med("time_s"),
+        "search_s": med("search_time_s"),
+        "reachability_s": med("reachability_time_s"),
+        **{k: med(k) for k in phases},
+        "solver_other_s": float(np.median(other)),
     }
 
 

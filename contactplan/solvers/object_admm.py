@@ -258,22 +258,30 @@ class ObjectADMM:
                 A[:, 3:, 3 * i : 3 * i + 3] = skew(p[:, i]) @ frames[:, i] / L
 
         fill_torque_rows(points(u))
+        clock = time.perf_counter
+        t_force = t_proj = t_loc = 0.0
+        t_setup = clock() - t0
         best, stalled, it = np.inf, 0, 0
         primal = dual = np.inf
         ef = et = np.full(T, np.inf)
         for it in range(1, self.max_iters + 1):
             # x-step: per-step regularised least squares
+            c0 = clock()
             At = A.transpose(0, 2, 1)
             M = rho * At @ A + sigma * eye
             rhs = rho * np.einsum("tij,tj->ti", At, b - y) + sigma * (z - w)
             x = np.linalg.solve(M, rhs[..., None])[..., 0]
             # z-step: projection onto the friction sets
+            c1 = clock()
             z_old = z
             z = self._project(shrink * (x + w).reshape(T, -1, 3), mu, radius, ray).reshape(T, n)
             # u-step: locations from the torque rows, forces fixed
+            c2 = clock()
             if n_runs:
                 u = self._location_step(x, A, b, y, frames, tangents, on, cols, n_runs, u, bound)
             fill_torque_rows(points(u))
+            c3 = clock()
+            t_force, t_proj, t_loc = t_force + c1 - c0, t_proj + c2 - c1, t_loc + c3 - c2
             # dual updates
             h = np.einsum("tij,tj->ti", A, x) - b
             y = y + h
@@ -315,6 +323,12 @@ class ObjectADMM:
             primal_residual=primal,
             dual_residual=dual,
             time_s=time.perf_counter() - t0,
+            stats={
+                "setup_s": t_setup,
+                "force_step_s": t_force,
+                "projection_s": t_proj,
+                "location_qp_s": t_loc,
+            },
         )
 
     def _location_step(self, x, A, b, y, frames, tangents, on, cols, n_runs, u_prev, bound) -> np.ndarray:

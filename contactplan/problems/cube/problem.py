@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -32,6 +33,8 @@ class CubeTask:
     A state is the tuple of modes chosen for the segments so far (a mode gives each finger a surface
     index or FREE); the root is the empty tuple, with both fingers free before the first segment.
     A state is terminal when every segment has a mode; the solver then checks it.
+    ``timing`` adds up, over the search, the seconds spent in reachability checks (``reachability_s``,
+    the robot's IK and collision tests) and in each phase of the solver (``solver_<phase>_s``).
     """
 
     box: Box
@@ -43,6 +46,7 @@ class CubeTask:
     n_fingers: int = 2
     reward_scale: float = 0.5
     reward: str = "residual"
+    timing: dict[str, float] = field(default_factory=dict, repr=False)
     _reach: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
     _can_break: np.ndarray | None = field(default=None, repr=False)
 
@@ -89,6 +93,8 @@ class CubeTask:
         object rolled forward under the planned wrench (``rollout.integration_reward``).
         """
         sol = solver.solve(self.dynamics, self.step_surfaces(state))
+        for key, value in sol.stats.items():
+            self.timing[f"solver_{key}"] = self.timing.get(f"solver_{key}", 0.0) + value
         if sol.converged:
             reward = 1.0
         elif self.reward == "integration":
@@ -109,6 +115,7 @@ class CubeTask:
     def reachable(self, segment: int) -> np.ndarray:
         """(F, S) which surfaces each finger reaches at every step of ``segment`` (all without a robot)."""
         if segment not in self._reach:
+            t0 = time.perf_counter()
             if self.robot is None:
                 ok = np.ones((self.n_fingers, self.box.n_surfaces), dtype=bool)
             else:
@@ -116,6 +123,7 @@ class CubeTask:
                 for t in self.trajectory.segment_steps(segment):
                     ok &= self.robot.reachable(self.trajectory.pose[t], self.box.centers, self.box.half_size)
             self._reach[segment] = ok
+            self.timing["reachability_s"] = self.timing.get("reachability_s", 0.0) + time.perf_counter() - t0
         return self._reach[segment]
 
 
