@@ -140,12 +140,12 @@ def plan_task(
         force_error_max=float(ef.max()),
         torque_error_max=float(et.max()),
         plan_file=str(plan_path.name) if plan_path is not None else "",
-        sequence=_sequence_text(result.state, task.trajectory.contact_duration) if result.state else "",
+        sequence=_sequence_text(result.state) if result.state else "",
     )
     return row
 
 
-def _sequence_text(state: tuple, d: int) -> str:
+def _sequence_text(state: tuple) -> str:
     """Modes as 'f0/f1' per segment with '-' for a free finger, e.g. '-/3 2/3 ...'."""
     return " ".join("/".join("-" if s < 0 else str(s) for s in mode) for mode in state)
 

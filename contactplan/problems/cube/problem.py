@@ -116,10 +116,8 @@ class CubeTask:
         """(F, S) which surfaces each finger reaches at every step of ``segment`` (all without a robot)."""
         if segment not in self._reach:
             t0 = time.perf_counter()
-            if self.robot is None:
-                ok = np.ones((self.n_fingers, self.box.n_surfaces), dtype=bool)
-            else:
-                ok = np.ones((self.n_fingers, self.box.n_surfaces), dtype=bool)
+            ok = np.ones((self.n_fingers, self.box.n_surfaces), dtype=bool)
+            if self.robot is not None:
                 for t in self.trajectory.segment_steps(segment):
                     ok &= self.robot.reachable(self.trajectory.pose[t], self.box.centers, self.box.half_size)
             self._reach[segment] = ok
