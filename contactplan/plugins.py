@@ -20,6 +20,7 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.solvers.object_admm",
     "contactplan.jobs.plan",
     "contactplan.jobs.benchmark",
+    "contactplan.jobs.sequence_stats",
 ]
 
 

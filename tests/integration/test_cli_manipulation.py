@@ -97,3 +97,12 @@ def test_a_task_file_that_does_not_parse_names_the_file(tmp_path: Path):
     path.write_text("[{not json")
     run = run_contactplan(f"task_file={path}", run_dir=tmp_path / "r", check=False)
     assert run.returncode != 0 and "broken.json" in run.stderr
+
+
+def test_sequence_stats_measures_random_sequences(tmp_path: Path):
+    run = run_contactplan(
+        "job=sequence_stats", "trials=1", "job.sequences=5", "job.tasks=[[S]]", run_dir=tmp_path / "r"
+    )
+    assert 0.0 <= run.metrics["S/feasible_fraction"] <= 1.0
+    assert run.metrics["S/ms_per_iteration"] > 0
+    assert (tmp_path / "r" / "sequence_stats.md").exists()
