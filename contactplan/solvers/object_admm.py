@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
@@ -71,6 +72,8 @@ class ObjectADMM:
     and stops when the true residuals of (u, z) — forces in K, points on the surfaces — are below
     ``force_tol`` (N) and ``torque_tol`` (N·m) at every step. W scales torque rows by 1/``torque_scale``.
     """
+
+    problems: ClassVar[tuple[str, ...]] = ("cube",)  # the problems whose tasks this solver checks
 
     def __init__(
         self,

@@ -2,41 +2,21 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
+from component_options import component_yaml
 from toy_problem import ToyBits
 
 from contactplan import plugins
 from contactplan.problems.base import SearchResult
 from contactplan.registry import SEARCHERS
-from hydra_plugins.contactplan_searchpath.searchpath import plugin_conf_dirs
-
-REPO = Path(__file__).resolve().parents[2]
 
 plugins.load_all()
 NAMES = SEARCHERS.names()
 
 
-def searcher_yaml(name: str):
-    roots = [REPO / "conf", *(conf for _, conf in plugin_conf_dirs())]
-    for root in roots:
-        for path in sorted((root / "searcher").glob("*.yaml")):
-            node = OmegaConf.load(path)
-            if node.get("name") == name and path.stem == name:
-                return node
-    for root in roots:
-        for path in sorted((root / "searcher").glob("*.yaml")):
-            node = OmegaConf.load(path)
-            if node.get("name") == name:
-                return node
-    pytest.fail(f"searcher '{name}' has no YAML option")
-
-
 def build(name: str):
-    return SEARCHERS.build(searcher_yaml(name), model=None)
+    return SEARCHERS.build(component_yaml("searcher", name), model=None)
 
 
 @pytest.mark.parametrize("name", NAMES)
