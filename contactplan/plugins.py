@@ -10,8 +10,7 @@ log = logging.getLogger(__name__)
 
 ENTRY_POINT_GROUP = "contactplan.plugins"
 
-# Importing a module registers its components. A module that does not exist yet is skipped (logged at
-# debug level); an import error inside an existing module is raised.
+# Importing a module registers its components; each must import (a typo here is an error, not a skip).
 BUILTIN_MODULES: list[str] = [
     "contactplan.loggers",
     "contactplan.problems.cube.problem",
@@ -36,18 +35,6 @@ def plugin_entry_points() -> list[EntryPoint]:
     return sorted(entry_points(group=ENTRY_POINT_GROUP), key=lambda ep: ep.name)
 
 
-def _import_builtin(module: str) -> bool:
-    try:
-        importlib.import_module(module)
-    except ModuleNotFoundError as err:
-        # Only a missing module of our own list is tolerated, not a missing dependency inside it.
-        if err.name is not None and (module == err.name or module.startswith(err.name + ".")):
-            log.debug("built-in module %s does not exist; skipped", module)
-            return False
-        raise
-    return True
-
-
 def load_all(*, force: bool = False) -> list[str]:
     """Import the built-in modules, then load every plugin entry point (once per process).
 
@@ -65,7 +52,7 @@ def load_all(*, force: bool = False) -> list[str]:
     if _loaded and not force:
         return [ep.name for ep in eps]
     for module in BUILTIN_MODULES:
-        _import_builtin(module)
+        importlib.import_module(module)
     loaded = []
     for ep in eps:
         try:

@@ -28,10 +28,10 @@ def test_builtin_list_names_the_loggers_and_the_planning_modules():
     assert all(m.startswith("contactplan.") for m in plugins.BUILTIN_MODULES)
 
 
-def test_a_builtin_that_does_not_exist_yet_is_skipped(monkeypatch):
+def test_a_builtin_that_does_not_exist_is_an_error(monkeypatch):
     monkeypatch.setattr(plugins, "BUILTIN_MODULES", ["contactplan.no_such_module", "contactplan.loggers"])
-    plugins.load_all(force=True)
-    assert "none" in LOGGERS
+    with pytest.raises(ModuleNotFoundError, match="contactplan.no_such_module"):
+        plugins.load_all(force=True)
 
 
 def test_a_missing_dependency_inside_a_builtin_is_raised(tmp_path, monkeypatch):
