@@ -32,12 +32,13 @@ PLAN_COLUMNS = [
 
 @JOBS.register("plan")
 def plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
-    """Plan one task drawn from ``seed`` (or each task of ``task_file``); write plans/, a table and a plot.
+    """Plan one task drawn from ``seed`` (or each task of ``task_file``); write plans/, a table and plots
+    (``plots/task_XXX.png`` over time, ``plots/task_XXX_frames.png`` 3-D snapshots with the fingers).
 
     Metrics: ``plan/found``, ``plan/valid``, ``plan/solve_time_s``, ``plan/checks``, ``plan/force_error_N``,
     ``plan/torque_error_Nm`` (means over the tasks of the run).
     """
-    from contactplan.viz.manipulation import plot_plan
+    from contactplan.viz.manipulation import plot_plan, plot_plan_frames
 
     comp = build_components(cfg)
     if cfg.get("task_file"):
@@ -63,7 +64,11 @@ def plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]
         )
         if cfg.job.plot and row["plan_file"]:
             png = plot_plan(plan_path, run_dir / "plots" / f"task_{i:03d}.png")
+            frames = plot_plan_frames(
+                plan_path, run_dir / "plots" / f"task_{i:03d}_frames.png", robot=comp.problem.robot
+            )
             logger.log_image(f"plan/task_{i:03d}", png)
+            logger.log_image(f"plan/task_{i:03d}_frames", frames)
     md = write_table(rows, PLAN_COLUMNS, run_dir / "plan_summary")
     print(md, end="")
     logger.log_table("plan/summary", PLAN_COLUMNS, [[r.get(c, "") for c in PLAN_COLUMNS] for r in rows])

@@ -56,3 +56,74 @@ def plot_plan(plan_path: str | Path, png_path: str | Path) -> Path:
     fig.savefig(png_path, dpi=90)
     plt.close(fig)
     return png_path
+
+
+def _quat_matrix(q: np.ndarray) -> np.ndarray:
+    x, y, z, w = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+_BOX_EDGES = [(0, 1), (0, 2), (1, 3), (2, 3), (4, 5), (4, 6), (5, 7), (6, 7), (0, 4), (1, 5), (2, 6), (3, 7)]
+
+
+def plot_plan_frames(
+    plan_path: str | Path, png_path: str | Path, *, n_frames: int = 5, robot=None, force_scale: float = 0.01
+) -> Path:
+    """A strip of 3-D snapshots of a plan: the box at evenly spaced steps, finger contact points with
+    their forces (arrows, ``force_scale`` m per N), ground forces, the goal pose dashed. With ``robot``
+    (a finger platform with ``inverse_kinematics`` and ``link_points``) the fingers are drawn too, at the
+    IK solution of each contact point. World frame, m.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    plan = load_plan(plan_path)
+    size = np.array(plan["object"]["size"])
+    corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * size / 2
+    poses = np.array(plan["trajectory"]["pose"])
+    steps = np.unique(np.linspace(0, len(poses) - 1, n_frames).round().astype(int))
+    goal = np.array(plan["task"]["goal_pose"])
+    fig = plt.figure(figsize=(3.2 * len(steps), 3.6))
+    colors = ["tab:blue", "tab:orange", "tab:green"]
+    for k, t in enumerate(steps):
+        ax = fig.add_subplot(1, len(steps), k + 1, projection="3d")
+        for pose, style in ((goal, "k--"), (poses[t], "k-")):
+            R = _quat_matrix(pose[3:])
+            world = corners @ R.T + pose[:3]
+            for a, b in _BOX_EDGES:
+                ax.plot(*world[[a, b]].T, style, lw=0.8 if style == "k--" else 1.4)
+        R, c = _quat_matrix(poses[t][3:]), poses[t][:3]
+        for i, contact in enumerate(plan["contacts"][t]):
+            if contact["surface"] is None:
+                continue
+            p = R @ np.array(contact["point"]) + c
+            f = np.array(contact["force"])
+            ax.scatter(*p, color=colors[i % 3], s=25)
+            ax.quiver(*(p - f * force_scale), *(f * force_scale), color=colors[i % 3])
+            if robot is not None:
+                q, _ = robot.inverse_kinematics(i, p)
+                links = robot.link_points(i, q)  # samples along the link capsules
+                ax.scatter(*links.T, color=colors[i % 3], s=4, alpha=0.5)
+        for env in plan["environment_contacts"][t]:
+            p = R @ np.array(env["point"]) + c
+            f = np.array(env["force"])
+            ax.quiver(*p, *(f * force_scale), color="tab:red", lw=0.8)
+        lim = 0.15
+        ax.set(xlim=(-lim, lim), ylim=(-lim, lim), zlim=(0, 2 * lim), xticks=[], yticks=[], zticks=[])
+        ax.set_box_aspect((1, 1, 1))
+        ax.set_title(f"t = {t * plan['task']['dt']:.1f} s", fontsize=9)
+    fig.suptitle("box (solid), goal (dashed), finger forces (blue, orange), ground forces (red)", fontsize=9)
+    fig.tight_layout()
+    png_path = Path(png_path)
+    png_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(png_path, dpi=90)
+    plt.close(fig)
+    return png_path

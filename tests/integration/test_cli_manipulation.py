@@ -19,6 +19,7 @@ def test_default_run_writes_a_plan_that_validates(tmp_path: Path):
     plan = load_plan(tmp_path / "r" / "plans" / "task_000.json")
     assert check_manipulation_plan(plan, force_tol=0.005, torque_tol=5e-4) == []
     assert (tmp_path / "r" / "plots" / "task_000.png").stat().st_size > 10_000
+    assert (tmp_path / "r" / "plots" / "task_000_frames.png").stat().st_size > 10_000
     assert "| found |" in run.stdout.replace("| found | True", "| found |")
 
 
