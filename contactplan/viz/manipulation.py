@@ -11,12 +11,28 @@ from contactplan.plan import load_plan, manipulation_residuals
 SURFACE_NAMES = ["+x", "-x", "+y", "-y", "top"]
 
 
-def plot_plan(plan_path: str | Path, png_path: str | Path) -> Path:
-    """Draw a plan file: object position, finger surfaces per step, finger force norms, residuals."""
+def _pyplot():
+    """matplotlib.pyplot on the file-only Agg backend (imported on first use)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, png_path: str | Path) -> Path:
+    png_path = Path(png_path)
+    png_path.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=90)
+    _pyplot().close(fig)
+    return png_path
+
+
+def plot_plan(plan_path: str | Path, png_path: str | Path) -> Path:
+    """Draw a plan file: object position, finger surfaces per step, finger force norms, residuals."""
+    plt = _pyplot()
 
     plan = load_plan(plan_path)
     dt = plan["task"]["dt"]
@@ -50,12 +66,7 @@ def plot_plan(plan_path: str | Path, png_path: str | Path) -> Path:
         f"{'+'.join(plan['task']['primitives'])}: {'feasible' if rep['feasible'] else 'infeasible'}, "
         f"{rep['solve_time_s']:.3f} s ({rep['planner']})"
     )
-    fig.tight_layout()
-    png_path = Path(png_path)
-    png_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png_path, dpi=90)
-    plt.close(fig)
-    return png_path
+    return _save(fig, png_path)
 
 
 def _quat_matrix(q: np.ndarray) -> np.ndarray:
@@ -80,10 +91,7 @@ def plot_plan_frames(
     (a finger platform with ``inverse_kinematics`` and ``link_points``) the fingers are drawn too, at the
     IK solution of each contact point. World frame, m.
     """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     plan = load_plan(plan_path)
     size = np.array(plan["object"]["size"])
@@ -121,9 +129,4 @@ def plot_plan_frames(
         ax.set_box_aspect((1, 1, 1))
         ax.set_title(f"t = {t * plan['task']['dt']:.1f} s", fontsize=9)
     fig.suptitle("box (solid), goal (dashed), finger forces (blue, orange), ground forces (red)", fontsize=9)
-    fig.tight_layout()
-    png_path = Path(png_path)
-    png_path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(png_path, dpi=90)
-    plt.close(fig)
-    return png_path
+    return _save(fig, png_path)
