@@ -21,6 +21,18 @@ def pose_to_matrix(pose: np.ndarray) -> np.ndarray:
     return _pin().XYZQUATToSE3(pose).homogeneous
 
 
+def quat_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a quaternion [qx, qy, qz, qw] (normalised here); NumPy, for hot loops."""
+    x, y, z, w = np.asarray(quat_xyzw, dtype=float) / np.linalg.norm(quat_xyzw)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
 def matrix_to_pose(T: np.ndarray) -> np.ndarray:
     """(4, 4) homogeneous transform -> (7,) pose [x, y, z, qx, qy, qz, qw] with qw >= 0."""
     pin = _pin()

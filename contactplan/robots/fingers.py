@@ -7,6 +7,7 @@ from typing import Any
 
 import numpy as np
 
+from contactplan.geometry import quat_to_matrix, skew
 from contactplan.registry import ROBOTS
 from contactplan.robots.assets import fingerpro_urdf
 
@@ -43,22 +44,6 @@ _RESEED_DISTANCE_M = 0.01  # reachable() retries the seeds for a missed point on
 def _rot_z(yaw: float) -> np.ndarray:
     c, s = np.cos(yaw), np.sin(yaw)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def _skew(a: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]])
-
-
-def quat_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a unit quaternion given as [qx, qy, qz, qw] (normalised here)."""
-    x, y, z, w = np.asarray(quat_xyzw, dtype=float) / np.linalg.norm(quat_xyzw)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 def box_signed_distance(points: np.ndarray, half_size: np.ndarray) -> np.ndarray:
@@ -201,7 +186,7 @@ class TwoFingerPlatform:
 
         # Kinematic constants of the NumPy kernel (identical chains, only the first placement differs).
         self._axes = np.array([_joint_axis(model.joints[j]) for j in (1, 2, 3)])  # (3 joints, 3) local
-        self._axis_skew = np.array([_skew(a) for a in self._axes])  # (3, 3, 3)
+        self._axis_skew = skew(np.asarray(self._axes))  # (3, 3, 3)
         self._axis_skew_sq = self._axis_skew @ self._axis_skew
         self._eye3 = np.eye(3)
         self._m1_rot = np.array([m.jointPlacements[1].rotation for m in self.models])  # (F, 3, 3) world

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from contactplan.geometry import quat_to_matrix
 from contactplan.plan import load_plan, manipulation_residuals
 
 SURFACE_NAMES = ["+x", "-x", "+y", "-y", "top"]
@@ -69,17 +70,6 @@ def plot_plan(plan_path: str | Path, png_path: str | Path) -> Path:
     return _save(fig, png_path)
 
 
-def _quat_matrix(q: np.ndarray) -> np.ndarray:
-    x, y, z, w = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 _BOX_EDGES = [(0, 1), (0, 2), (1, 3), (2, 3), (4, 5), (4, 6), (5, 7), (6, 7), (0, 4), (1, 5), (2, 6), (3, 7)]
 
 
@@ -104,11 +94,11 @@ def plot_plan_frames(
     for k, t in enumerate(steps):
         ax = fig.add_subplot(1, len(steps), k + 1, projection="3d")
         for pose, style in ((goal, "k--"), (poses[t], "k-")):
-            R = _quat_matrix(pose[3:])
+            R = quat_to_matrix(pose[3:])
             world = corners @ R.T + pose[:3]
             for a, b in _BOX_EDGES:
                 ax.plot(*world[[a, b]].T, style, lw=0.8 if style == "k--" else 1.4)
-        R, c = _quat_matrix(poses[t][3:]), poses[t][:3]
+        R, c = quat_to_matrix(poses[t][3:]), poses[t][:3]
         for i, contact in enumerate(plan["contacts"][t]):
             if contact["surface"] is None:
                 continue
