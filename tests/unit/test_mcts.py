@@ -40,3 +40,37 @@ def test_guided_search_beats_a_budget_that_random_draws_rarely_meet():
 def test_bad_parameters_are_refused(key, value):
     with pytest.raises(ValueError, match=f"searcher.{key}"):
         MCTS(**{key: value})
+
+
+class _OracleModel:
+    """A stand-in for learned guidance: puts the prior on the target bit and values states by agreement."""
+
+    def __init__(self, target):
+        self.target = target
+        self.calls = 0
+
+    def predict(self, problem, state, actions):
+        self.calls += 1
+        want = self.target[len(state)]
+        priors = [0.98 if a == want else 0.02 / (len(actions) - 1) for a in actions]
+        value = sum(a == b for a, b in zip(state, self.target, strict=False)) / len(self.target)
+        return priors, value
+
+
+def test_puct_follows_the_model_prior_to_the_plan_in_one_check():
+    target = (0, 1, 1, 0, 1, 0, 0, 1)
+    problem = ToyBits(n=8, target=target)
+    model = _OracleModel(target)
+    result = MCTS(budget=50, selection="puct", exploration=1.0, rollout_depth=0, model=model).search(
+        problem, None, rng=np.random.default_rng(0)
+    )
+    assert result.status == "found" and result.n_checks == 1 and model.calls >= len(target)
+
+
+def test_without_a_model_the_same_search_needs_more_checks():
+    target = (0, 1, 1, 0, 1, 0, 0, 1)
+    problem = ToyBits(n=8, target=target)
+    result = MCTS(budget=255, selection="puct", exploration=1.0).search(
+        problem, None, rng=np.random.default_rng(0)
+    )
+    assert result.status == "found" and result.n_checks > 1
