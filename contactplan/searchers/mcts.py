@@ -105,6 +105,9 @@ class MCTS:
                 break
             it += 1
             node = self._select(root, problem, rng)
+            if node.exhausted:  # every plan below it has been checked: nothing left to simulate there
+                self._mark_exhausted(node.parent)
+                continue
             if problem.is_terminal(node.state):
                 value = check(node.state)
                 node.exhausted = True
@@ -185,9 +188,7 @@ class MCTS:
         """The child to simulate from: an unvisited one (random or greedy), else the best by selection."""
         live = [c for c in node.children.values() if not c.exhausted]
         fresh = [c for c in live if c.visits == 0]
-        if not fresh:
-            return self._best_child(node, live) if live else next(iter(node.children.values()))
-        if self.selection == "puct":
+        if self.selection == "puct" or not fresh:
             return self._best_child(node, live)
         if self.unvisited == "greedy":
             return max(fresh, key=lambda c: problem.shaped_reward(c.state))
@@ -214,4 +215,11 @@ class MCTS:
             node.value_sum += value
             if node.children and all(c.exhausted for c in node.children.values()):
                 node.exhausted = True
+            node = node.parent
+
+    @staticmethod
+    def _mark_exhausted(node: Node | None) -> None:
+        """Propagate exhaustion up from ``node`` while every child of a node is exhausted."""
+        while node is not None and node.children and all(c.exhausted for c in node.children.values()):
+            node.exhausted = True
             node = node.parent
