@@ -101,6 +101,8 @@ class TwoFingerPlatform:
         lower_limits, upper_limits: (3,) joint limits, rad (the URDF's soft limits).
         models: the two pinocchio models, each with its base placement built in (world frame).
         tip_frame_ids: id of ``TIP_FRAME`` in each model.
+        root_placements: (4, 4) world pose of each finger's URDF root link, to place the same URDF in a
+            physics simulator.
     """
 
     n_fingers: int = 2
@@ -156,7 +158,7 @@ class TwoFingerPlatform:
         urdf = str(fingerpro_urdf())
         self.models: list[Any] = []
         self.tip_frame_ids: list[int] = []
-        root_rot, root_pos = [], []
+        self.root_placements: list[np.ndarray] = []  # (4, 4) world pose of each URDF root link
         for i in range(self.n_fingers):
             model = pin.buildModelFromUrdf(urdf)
             data = model.createData()
@@ -175,8 +177,7 @@ class TwoFingerPlatform:
                 raise ValueError(f"FingerPro URDF {urdf} has no frame '{TIP_FRAME}'")
             self.models.append(model)
             self.tip_frame_ids.append(model.getFrameId(TIP_FRAME))
-            root_rot.append(root.rotation.copy())
-            root_pos.append(root.translation.copy())
+            self.root_placements.append(root.homogeneous.copy())
 
         model = self.models[0]
         if model.nq != 3 or [model.names[j] for j in range(1, model.njoints)] != list(JOINT_NAMES):

@@ -209,3 +209,19 @@ def test_pivot_helper_keeps_an_edge_on_the_ground(angle: float) -> None:
     z = (corners @ quat_to_matrix(pose[3:]).T + pose[:3])[:, 2]
     assert z.min() == pytest.approx(0.0, abs=1e-9)
     assert np.sum(np.abs(z) < 1e-9) == 2  # one bottom edge
+
+
+def test_root_placements_put_the_urdf_where_the_kinematic_model_is():
+    import pinocchio as pin
+
+    from contactplan.robots.assets import fingerpro_urdf
+
+    platform = TwoFingerPlatform()
+    q = np.array([0.1, 0.7, -1.4])
+    for i in range(platform.n_fingers):
+        model = pin.buildModelFromUrdf(str(fingerpro_urdf()))
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        tip_in_root = data.oMf[model.getFrameId(TIP_FRAME)].translation
+        T = platform.root_placements[i]
+        assert np.allclose(T[:3, :3] @ tip_in_root + T[:3, 3], platform.tip_position(i, q), atol=1e-9)
