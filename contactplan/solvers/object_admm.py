@@ -13,6 +13,7 @@ from contactplan.problems.cube.dynamics import ObjectDynamics
 from contactplan.registry import SOLVERS
 
 FREE = -1
+CONE_MARGIN = 1e-6  # relative: forces are projected onto cones of friction coefficient μ (1 − margin)
 
 
 @dataclass
@@ -245,7 +246,11 @@ class ObjectADMM:
             A[:, :3, 3 * i : 3 * i + 3] = frames[:, i]
         eye = np.eye(n)
         n_env = setup.env_kind.shape[1]
-        mu = np.concatenate([np.full((T, F), box.mu), np.full((T, n_env), box.mu_env)], axis=1)
+        # project onto slightly narrower cones so that rounding in the frame changes of the reported forces
+        # can never put a force outside the true cone
+        mu = (1.0 - CONE_MARGIN) * np.concatenate(
+            [np.full((T, F), box.mu), np.full((T, n_env), box.mu_env)], axis=1
+        )
         radius = np.concatenate(
             [np.where(on, self.force_max, 0.0), np.where(setup.env_kind > 0, np.inf, 0.0)], axis=1
         )

@@ -121,3 +121,22 @@ def test_a_feasible_plan_tracks_the_motion_when_rolled_forward_and_an_infeasible
     # the feasible plan stays within the reference's 3 cm acceptance (what is left is the Euler step's error)
     assert err_good.max() < 0.01 and integration_reward(err_good) > 0.8
     assert err_bad.max() > 0.05 and integration_reward(err_bad) < 0
+
+
+def test_reported_forces_are_strictly_inside_the_true_cones():
+    task = _lift_task(yaw=0.7)
+    sol = ObjectADMM().solve(task.dynamics, _sequence(task, [(0, FREE)] + [(0, 1)] * 9))
+    box = task.box
+    for t in range(task.trajectory.n_steps):
+        R = task.trajectory.R[t]
+        for i in range(2):
+            s = sol.surfaces[t, i]
+            if s == FREE or not np.any(sol.forces[t, i]):
+                continue
+            n_w = R @ box.normals[s]
+            fn = sol.forces[t, i] @ n_w
+            ft = np.linalg.norm(sol.forces[t, i] - fn * n_w)
+            assert ft < box.mu * fn  # no tolerance: strictly inside
+        for c, f in enumerate(sol.env_forces[t]):
+            if task.dynamics.env_active[t, c] and not task.dynamics.env_slide[t, c] and f[2] > 0:
+                assert np.hypot(f[0], f[1]) < box.mu_env * f[2]
