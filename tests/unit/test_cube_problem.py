@@ -18,11 +18,19 @@ from contactplan.solvers.object_admm import ObjectADMM
         ({"contact_duration": 3, "horizon": 29}, "problem.horizon"),
         ({"mu": 0.0}, "problem.mu"),
         ({"contact_duration": 0}, "problem.contact_duration"),
+        ({"primitive_ranges": {"R": {"yaw": [0, 1]}}}, "problem.primitive_ranges.R.yaw"),
+        ({"primitive_ranges": {"L": {"dz": [0.1, 0.0]}}}, "problem.primitive_ranges.L.dz"),
     ],
 )
 def test_bad_values_are_refused_naming_the_key(kwargs, key):
     with pytest.raises(ValueError, match=key):
         CubeProblem(**kwargs)
+
+
+def test_custom_ranges_are_used():
+    problem = CubeProblem(primitives=["L"], primitive_ranges={"L": {"dz": [0.05, 0.05]}})
+    task = problem.sample_task(np.random.default_rng(0))
+    assert np.isclose(task.trajectory.key_poses[1][2] - task.trajectory.key_poses[0][2], 0.05)
 
 
 def test_actions_follow_the_rules():

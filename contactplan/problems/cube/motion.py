@@ -21,6 +21,12 @@ DEFAULT_RANGES: dict[str, dict[str, tuple[float, float]]] = {
     "P": {"pitch_deg": (0.0, 45.0)},
 }
 
+# What each primitive's ranges may set (m, deg; relative to the current object frame).
+PRIMITIVE_PARAMETERS: dict[str, tuple[str, ...]] = {
+    **{p: ("dx", "dy", "dz", "yaw_deg") for p in ("S", "SC", "R", "L")},
+    "P": ("pitch_deg",),
+}
+
 
 def check_primitives(primitives: Sequence[str], key: str = "problem.primitives") -> list[str]:
     """Validate a list of primitive names; raises ValueError naming ``key`` and the allowed names."""

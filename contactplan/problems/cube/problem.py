@@ -16,6 +16,7 @@ from contactplan.problems.cube.dynamics import ObjectDynamics, object_dynamics
 from contactplan.problems.cube.modes import FREE, Mode, successors
 from contactplan.problems.cube.motion import (
     DEFAULT_RANGES,
+    PRIMITIVE_PARAMETERS,
     DesiredTrajectory,
     check_primitives,
     classify_primitive,
@@ -185,7 +186,18 @@ class CubeProblem:
         ranges = {k: dict(v) for k, v in DEFAULT_RANGES.items()}
         for prim, rng_cfg in (primitive_ranges or {}).items():
             check_primitives([prim], "problem.primitive_ranges")
-            ranges[prim].update({k: tuple(v) for k, v in rng_cfg.items()})
+            for key, bounds in rng_cfg.items():
+                allowed = PRIMITIVE_PARAMETERS[prim]
+                if key not in allowed:
+                    raise ValueError(
+                        f"problem.primitive_ranges.{prim}.{key} is not a parameter of {prim}; "
+                        f"allowed: {', '.join(allowed)}"
+                    )
+                if len(bounds) != 2 or not bounds[0] <= bounds[1]:
+                    raise ValueError(
+                        f"problem.primitive_ranges.{prim}.{key} must be [low, high], got {bounds}"
+                    )
+                ranges[prim][key] = (float(bounds[0]), float(bounds[1]))
         self.ranges = ranges
         self.dt, self.contact_duration = float(dt), int(contact_duration)
         self.static_modes, self.moving_modes = int(static_modes), int(moving_modes)
