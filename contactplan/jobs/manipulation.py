@@ -107,7 +107,7 @@ def plan_task(
     row.update(
         search_time_s=result.time_s - check - reach,
         reachability_time_s=reach,
-        **{f"{k}": v for k, v in task.timing.items() if k.startswith("solver_")},
+        **{k: v for k, v in task.timing.items() if k.startswith("solver_")},
     )
     sol = result.evaluation.solution if result.evaluation is not None else None
     if sol is None:

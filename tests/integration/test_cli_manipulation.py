@@ -20,7 +20,7 @@ def test_default_run_writes_a_plan_that_validates(tmp_path: Path):
     assert check_manipulation_plan(plan, force_tol=0.005, torque_tol=5e-4) == []
     assert (tmp_path / "r" / "plots" / "task_000.png").stat().st_size > 10_000
     assert (tmp_path / "r" / "plots" / "task_000_frames.png").stat().st_size > 10_000
-    assert "| found |" in run.stdout.replace("| found | True", "| found |")
+    assert "| found | True |" in run.stdout  # the summary table: found and valid
 
 
 def test_another_seed_plans_another_task(tmp_path: Path):
