@@ -71,7 +71,8 @@ MODELS = Registry("model")
 JOBS = Registry("job")
 LOGGERS = Registry("logger")
 ROBOTS = Registry("robot")
+CHECKERS = Registry("checker")
 
 ALL_REGISTRIES: dict[str, Registry] = {
-    r.kind: r for r in (PROBLEMS, SEARCHERS, SOLVERS, SIMULATORS, MODELS, JOBS, LOGGERS, ROBOTS)
+    r.kind: r for r in (PROBLEMS, SEARCHERS, SOLVERS, SIMULATORS, MODELS, JOBS, LOGGERS, ROBOTS, CHECKERS)
 }

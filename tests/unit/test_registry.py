@@ -74,6 +74,6 @@ def test_registering_the_same_builder_again_is_allowed():
 def test_all_registries_are_keyed_by_kind():
     assert ALL_REGISTRIES["searcher"] is SEARCHERS
     assert ALL_REGISTRIES["job"] is JOBS and ALL_REGISTRIES["logger"] is LOGGERS
-    kinds = {"problem", "searcher", "solver", "simulator", "model", "job", "logger", "robot"}
+    kinds = {"problem", "searcher", "solver", "simulator", "model", "job", "logger", "robot", "checker"}
     assert set(ALL_REGISTRIES) == kinds
     assert all(kind == reg.kind for kind, reg in ALL_REGISTRIES.items())
