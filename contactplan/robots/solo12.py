@@ -1,0 +1,377 @@
+"""Solo12, the 12-DoF quadruped of the stepping-stone problem: pinocchio model, foot kinematics and IK."""
+
+from __future__ import annotations
+
+import struct
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from contactplan.registry import ROBOTS
+from contactplan.robots.assets import example_robot_data_share, solo12_urdf
+
+FEET = ("FL", "FR", "HL", "HR")
+"""Foot order of every (4, ...) array: front left, front right, hind left, hind right."""
+FOOT_LINKS = tuple(f"{foot}_FOOT" for foot in FEET)
+"""URDF links (and pinocchio frames) of the feet; each frame origin is the centre of the foot sphere."""
+LEG_JOINTS = ("HAA", "HFE", "KFE")
+"""Joints of one leg, hip to knee: hip abduction/adduction (x axis), hip and knee flexion (y axis)."""
+
+_PACKAGE_PREFIX = "package://"
+_IK_MAX_STEP_RAD = 0.5  # largest joint change of one damped Newton step
+
+
+def _srdf_path() -> Path:
+    return (
+        example_robot_data_share()
+        / "example-robot-data"
+        / "robots"
+        / "solo_description"
+        / "srdf"
+        / "solo.srdf"
+    )
+
+
+def _read_srdf_state(path: Path, state: str) -> tuple[np.ndarray | None, dict[str, float]]:
+    """Root pose (7,) or None and the joint values (rad) of one ``group_state`` of an SRDF."""
+    root = ET.parse(path).getroot()
+    names = []
+    for group_state in root.iter("group_state"):
+        names.append(group_state.get("name"))
+        if group_state.get("name") != state:
+            continue
+        base, joints = None, {}
+        for joint in group_state.iter("joint"):
+            values = [float(x) for x in joint.get("value", "").split()]
+            if len(values) == 7:
+                base = np.array(values)
+            elif len(values) == 1:
+                joints[joint.get("name")] = values[0]
+        return base, joints
+    raise ValueError(f"robot.standing_state '{state}' is not a group_state of {path}; available: {names}")
+
+
+def _stl_vertices(path: Path) -> np.ndarray:
+    """(V, 3) vertices of a binary or ASCII STL file, in the file's units."""
+    data = path.read_bytes()
+    if len(data) >= 84:
+        n = struct.unpack("<I", data[80:84])[0]
+        if len(data) == 84 + 50 * n:
+            facets = np.frombuffer(
+                data[84:], dtype=np.dtype([("n", "<f4", 3), ("v", "<f4", (3, 3)), ("a", "<u2")])
+            )
+            return facets["v"].reshape(-1, 3).astype(float)
+    words = data.decode("ascii", errors="replace").split()
+    verts = [words[i + 1 : i + 4] for i, w in enumerate(words) if w == "vertex"]
+    if not verts:
+        raise ValueError(f"{path} is not an STL file with vertices")
+    return np.array(verts, dtype=float)
+
+
+def _resolve_package(uri: str) -> Path:
+    if uri.startswith(_PACKAGE_PREFIX):
+        return example_robot_data_share() / uri[len(_PACKAGE_PREFIX) :]
+    return Path(uri)
+
+
+def _foot_radius_from_urdf(tree: ET.ElementTree) -> float:
+    """Distance (m) from a foot frame down to the lowest point of its collision geometry.
+
+    A ``<sphere>`` gives its radius (minus the z offset of its origin); a mesh gives minus the smallest z of
+    its vertices (the Solo12 foot mesh is a rounded shell of radius 0.016 m centred on the frame).
+    """
+    radii = []
+    for link in tree.getroot().iter("link"):
+        if link.get("name") not in FOOT_LINKS:
+            continue
+        for collision in link.iter("collision"):
+            origin = collision.find("origin")
+            z0 = float(origin.get("xyz", "0 0 0").split()[2]) if origin is not None else 0.0
+            geometry = collision.find("geometry")
+            sphere = geometry.find("sphere") if geometry is not None else None
+            mesh = geometry.find("mesh") if geometry is not None else None
+            if sphere is not None:
+                radii.append(float(sphere.get("radius")) - z0)
+            elif mesh is not None:
+                scale = [float(s) for s in mesh.get("scale", "1 1 1").split()]
+                verts = _stl_vertices(_resolve_package(mesh.get("filename")))
+                radii.append(-(verts[:, 2] * scale[2] + z0).min())
+    if len(radii) != len(FOOT_LINKS) or min(radii) <= 0:
+        raise ValueError(f"could not read a foot radius from the collision geometry of {FOOT_LINKS}")
+    return float(np.mean(radii))
+
+
+@ROBOTS.register("solo12")
+class Solo12:
+    """Solo12 (ODRI open quadruped, ``example-robot-data`` model) loaded with pinocchio.
+
+    Conventions (pinocchio free flyer): ``q`` (19,) = [x, y, z, qx, qy, qz, qw, 12 joint angles] with the
+    base position in the world frame (m) and the base orientation as a unit quaternion (scalar last);
+    ``v`` (18,) = [base linear velocity (m/s), base angular velocity (rad/s), both in the BASE frame,
+    12 joint velocities (rad/s)]. Joints are in pinocchio's order ``joint_names``: FL, FR, HL, HR legs,
+    each HAA, HFE, KFE. World frame: z up, the floor at z = 0.
+
+    A foot is a sphere of radius ``foot_radius`` centred on its ``<leg>_FOOT`` frame. The plan's foot
+    positions are *contact points*: the sphere centre minus ``foot_radius`` along the world z axis, i.e.
+    the point where the foot touches a horizontal surface. All (4, ...) arrays follow ``FEET``.
+
+    The ``example-robot-data`` URDF weighs 2.500 kg (the sum of its link masses); its joint limits
+    (+-10 rad, 1000 N.m, 1000 rad/s) are placeholders, so torque and velocity limits are set here.
+
+    Args:
+        torque_limit: largest joint torque, N.m (the reference controller clipped at 10).
+        joint_velocity_limit: largest joint speed, rad/s (checked by controllers, not enforced by the sims).
+        foot_radius: radius of the foot sphere, m; None reads it from the feet's URDF collision geometry
+            (a sphere's radius, or the depth of a mesh below the foot frame: 0.016 m for Solo12).
+        standing_state: the SRDF ``group_state`` used as standing posture ("standing": HAA +-0.1 rad;
+            "straight_standing": HAA 0, feet exactly on the (0.19, 0.147) m stone grid).
+        ik_tolerance: IK stops once every foot is this close to its target, m.
+        ik_max_iters: damped Newton iterations of one IK call.
+        ik_damping: Levenberg-Marquardt damping of the IK step, m^2.
+
+    Attributes:
+        model: the pinocchio model (free-flyer root, nq = 19, nv = 18).
+        data: a pinocchio data of ``model`` owned by this object (``new_data()`` makes others).
+        mass: total mass, kg.
+        foot_frame_ids: the 4 pinocchio frame ids of ``FOOT_LINKS``.
+        joint_names: the 12 actuated joints in pinocchio order.
+        q_standing: (19,) the SRDF standing configuration (base at the SRDF height).
+    """
+
+    FEET = FEET
+    FOOT_LINKS = FOOT_LINKS
+    nq = 19
+    nv = 18
+    n_joints = 12
+
+    def __init__(
+        self,
+        *,
+        torque_limit: float = 10.0,
+        joint_velocity_limit: float = 30.0,
+        foot_radius: float | None = None,
+        standing_state: str = "standing",
+        ik_tolerance: float = 1e-5,
+        ik_max_iters: int = 30,
+        ik_damping: float = 1e-6,
+    ) -> None:
+        for key, value in (
+            ("torque_limit", torque_limit),
+            ("joint_velocity_limit", joint_velocity_limit),
+            ("ik_tolerance", ik_tolerance),
+            ("ik_damping", ik_damping),
+        ):
+            if isinstance(value, bool) or not np.isfinite(value) or value <= 0:
+                raise ValueError(f"robot.{key} must be a number > 0, got {value!r}")
+        if isinstance(ik_max_iters, bool) or int(ik_max_iters) != ik_max_iters or ik_max_iters < 1:
+            raise ValueError(f"robot.ik_max_iters must be an integer >= 1, got {ik_max_iters!r}")
+        if foot_radius is not None and (not np.isfinite(foot_radius) or foot_radius <= 0):
+            raise ValueError(f"robot.foot_radius must be > 0 (m) or null, got {foot_radius!r}")
+
+        import pinocchio as pin
+
+        self.urdf_path = solo12_urdf()
+        self._urdf_tree = ET.parse(self.urdf_path)
+        self.model = pin.buildModelFromUrdf(str(self.urdf_path), pin.JointModelFreeFlyer())
+        if self.model.nq != self.nq or self.model.nv != self.nv:
+            raise ValueError(f"unexpected Solo12 model: nq={self.model.nq}, nv={self.model.nv}")
+        self.data = self.model.createData()
+        self.mass = float(pin.computeTotalMass(self.model))
+        self.joint_names = tuple(self.model.names[j] for j in range(2, self.model.njoints))
+        expected = tuple(f"{foot}_{joint}" for foot in FEET for joint in LEG_JOINTS)
+        if self.joint_names != expected:
+            raise ValueError(f"unexpected Solo12 joint order {self.joint_names}, expected {expected}")
+        self.foot_frame_ids = tuple(int(self.model.getFrameId(name)) for name in FOOT_LINKS)
+        if any(fid >= self.model.nframes for fid in self.foot_frame_ids):
+            raise ValueError(f"the Solo12 URDF lacks one of the foot frames {FOOT_LINKS}")
+
+        self.torque_limit = float(torque_limit)
+        self.joint_velocity_limit = float(joint_velocity_limit)
+        self.foot_radius = (
+            float(foot_radius) if foot_radius is not None else _foot_radius_from_urdf(self._urdf_tree)
+        )
+        self.ik_tolerance = float(ik_tolerance)
+        self.ik_max_iters = int(ik_max_iters)
+        self.ik_damping = float(ik_damping)
+
+        self.standing_state = standing_state
+        base, joints = _read_srdf_state(_srdf_path(), standing_state)
+        self.q_standing = np.array(pin.neutral(self.model))
+        if base is not None:
+            self.q_standing[:7] = base
+        for name, value in joints.items():
+            if name in self.joint_names:
+                self.q_standing[7 + self.joint_names.index(name)] = value
+        self._last_ik = self.q_standing[7:].copy()  # warm start of inverse_kinematics
+        self._pin = pin
+        self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        self._ez = np.array([0.0, 0.0, 1.0])
+
+    # ------------------------------------------------------------------ helpers
+    def new_data(self) -> Any:
+        """A fresh pinocchio data of ``model`` (one per thread or per controller)."""
+        return self.model.createData()
+
+    def _check_q(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.nq,) or not np.all(np.isfinite(q)):
+            raise ValueError(f"q must be a finite ({self.nq},) configuration, got shape {q.shape}")
+        return q
+
+    def _feet_centres(self, data: Any) -> np.ndarray:
+        return np.array([data.oMf[fid].translation for fid in self.foot_frame_ids])
+
+    # ------------------------------------------------------------------ kinematics
+    def standing_configuration(
+        self, base_xy: Sequence[float] = (0.0, 0.0), ground_z: float = 0.0
+    ) -> np.ndarray:
+        """The SRDF standing posture with level base, placed so that the feet touch z = ``ground_z``.
+
+        Args:
+            base_xy: (2,) world xy of the base frame, m.
+            ground_z: height of the ground under the feet, m.
+
+        Returns:
+            (19,) configuration; every foot contact point lies at z = ``ground_z``.
+        """
+        xy = np.asarray(base_xy, dtype=float)
+        if xy.shape != (2,) or not np.all(np.isfinite(xy)) or not np.isfinite(ground_z):
+            raise ValueError(
+                f"base_xy must be finite (2,) and ground_z finite, got {base_xy!r}, {ground_z!r}"
+            )
+        q = self.q_standing.copy()
+        q[:2] = xy
+        q[2] = 0.0
+        q[3:7] = (0.0, 0.0, 0.0, 1.0)
+        feet = self.foot_positions(q)
+        q[2] = ground_z - feet[:, 2].mean()
+        return q
+
+    def foot_positions(self, q: np.ndarray, data: Any | None = None) -> np.ndarray:
+        """Foot contact points: the foot sphere centres minus ``foot_radius`` along world z.
+
+        Args:
+            q: (19,) configuration.
+            data: optional pinocchio data to use (default: ``self.data``).
+
+        Returns:
+            (4, 3) world positions, m, in ``FEET`` order.
+        """
+        data = self.data if data is None else data
+        self._pin.framesForwardKinematics(self.model, data, self._check_q(q))
+        return self._feet_centres(data) - self.foot_radius * self._ez
+
+    def com(self, q: np.ndarray) -> np.ndarray:
+        """(3,) world position of the centre of mass, m."""
+        return np.array(self._pin.centerOfMass(self.model, self.data, self._check_q(q)))
+
+    def foot_jacobians(self, q: np.ndarray, data: Any | None = None) -> np.ndarray:
+        """Translational Jacobians of the foot sphere centres.
+
+        Args:
+            q: (19,) configuration.
+            data: optional pinocchio data to use (default: ``self.data``).
+
+        Returns:
+            (4, 3, 18): world-frame linear velocity (m/s) of each foot centre per unit of pinocchio's
+            ``v`` (base columns act on the base-frame velocities). Its transpose maps a world force (N) at
+            the foot to generalised forces.
+        """
+        pin = self._pin
+        data = self.data if data is None else data
+        pin.computeJointJacobians(self.model, data, self._check_q(q))
+        pin.updateFramePlacements(self.model, data)
+        return np.array(
+            [pin.getFrameJacobian(self.model, data, fid, self._lwa)[:3] for fid in self.foot_frame_ids]
+        )
+
+    def inverse_kinematics(
+        self, base_pose: np.ndarray, feet: np.ndarray, *, q0: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles that put each foot contact point at its target for a given base pose.
+
+        Per-leg damped Newton (Levenberg-Marquardt) on the four independent 3x3 leg problems at once,
+        started from ``q0`` or else from the previous call's answer (the standing posture at first), so that
+        a controller calling it every millisecond converges in one or two iterations. No joint limits apply
+        (the URDF's are placeholders); starting from the standing posture keeps the knees in their usual
+        configuration (front knees back, hind knees forward).
+
+        Args:
+            base_pose: (7,) [x, y, z, qx, qy, qz, qw] of the base in the world (m; unit quaternion).
+            feet: (4, 3) target contact points in the world frame, m.
+            q0: optional (12,) starting joint angles, rad.
+
+        Returns:
+            joints (12,) rad, and the remaining distance (4,) m of each foot contact point to its target
+            (above ``ik_tolerance`` means out of reach).
+        """
+        pin = self._pin
+        pose = np.asarray(base_pose, dtype=float)
+        targets = np.asarray(feet, dtype=float)
+        if pose.shape != (7,) or not np.all(np.isfinite(pose)) or np.linalg.norm(pose[3:]) < 1e-9:
+            raise ValueError(f"base_pose must be a finite (7,) [x, y, z, qx, qy, qz, qw], got {base_pose!r}")
+        if targets.shape != (4, 3) or not np.all(np.isfinite(targets)):
+            raise ValueError(f"feet must be finite (4, 3) world positions (m), got shape {targets.shape}")
+        q = np.empty(self.nq)
+        q[:3] = pose[:3]
+        q[3:7] = pose[3:] / np.linalg.norm(pose[3:])
+        if q0 is None:
+            q[7:] = self._last_ik
+        else:
+            start = np.asarray(q0, dtype=float)
+            if start.shape != (12,) or not np.all(np.isfinite(start)):
+                raise ValueError(f"q0 must be finite (12,) joint angles (rad), got shape {start.shape}")
+            q[7:] = start
+        targets = targets + self.foot_radius * self._ez
+        data, model = self.data, self.model
+        eye = np.eye(3)[None]
+        err = np.full(4, np.inf)
+        for _ in range(self.ik_max_iters):
+            pin.computeJointJacobians(model, data, q)
+            pin.updateFramePlacements(model, data)
+            e = targets - self._feet_centres(data)
+            err = np.linalg.norm(e, axis=1)
+            if err.max() <= self.ik_tolerance:
+                break
+            jac = np.array(
+                [
+                    pin.getFrameJacobian(model, data, fid, self._lwa)[:3, 6 + 3 * k : 9 + 3 * k]
+                    for k, fid in enumerate(self.foot_frame_ids)
+                ]
+            )  # (4, 3, 3): each foot against its own leg's joints
+            jt = np.swapaxes(jac, 1, 2)
+            dq = np.linalg.solve(jt @ jac + self.ik_damping * eye, (jt @ e[:, :, None]))[..., 0]
+            dq *= np.minimum(1.0, _IK_MAX_STEP_RAD / np.maximum(np.abs(dq).max(axis=1, keepdims=True), 1e-12))
+            q[7:] += dq.reshape(12)
+        else:
+            pin.framesForwardKinematics(model, data, q)
+            err = np.linalg.norm(targets - self._feet_centres(data), axis=1)
+        self._last_ik = q[7:].copy()
+        return q[7:].copy(), err
+
+    # ------------------------------------------------------------------ simulator support
+    def simulation_urdf(self) -> str:
+        """The URDF text that the simulators load.
+
+        Differences from the shipped file: each foot's collision geometry is a ``<sphere>`` of
+        ``foot_radius`` on the foot frame (the contact model of the plan), ``package://`` mesh URIs are
+        absolute paths, and PyBullet's ``<contact>`` blocks (restitution 0.5) are removed: the simulators
+        set friction and restitution themselves.
+        """
+        root = ET.fromstring(ET.tostring(self._urdf_tree.getroot()))
+        for link in root.iter("link"):
+            for contact in link.findall("contact"):
+                link.remove(contact)
+            if link.get("name") in FOOT_LINKS:
+                for collision in link.findall("collision"):
+                    link.remove(collision)
+                collision = ET.SubElement(link, "collision")
+                ET.SubElement(collision, "origin", {"xyz": "0 0 0", "rpy": "0 0 0"})
+                geometry = ET.SubElement(collision, "geometry")
+                ET.SubElement(geometry, "sphere", {"radius": repr(self.foot_radius)})
+        for mesh in root.iter("mesh"):
+            mesh.set("filename", str(_resolve_package(mesh.get("filename", "")).resolve()))
+        return ET.tostring(root, encoding="unicode")
