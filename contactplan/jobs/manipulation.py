@@ -28,14 +28,24 @@ class Components:
     planner: str
 
 
-def build_components(cfg: DictConfig) -> Components:
-    """Build robot, problem, solver and searcher from their config groups (fails early on bad values)."""
-    robot = ROBOTS.build(cfg.robot) if cfg.get("robot") is not None else None
-    problem = PROBLEMS.build(cfg.problem, robot=robot)
-    solver = SOLVERS.build(cfg.solver)
-    model = MODELS.build(cfg.model) if cfg.get("model") else None
-    searcher = SEARCHERS.build(cfg.searcher, model=model)
-    return Components(problem, searcher, solver, planner=f"{cfg.searcher.name}+{cfg.solver.name}")
+def build_components(cfg: DictConfig, *, method: Any = None, problem: Any = None) -> Components:
+    """Build robot, problem, solver and searcher from their config groups (fails early on bad values).
+
+    Args:
+        cfg: the run's config: ``robot``, ``problem`` and, unless ``method`` is given, ``searcher``,
+            ``solver`` and the optional ``model``.
+        method: a node with ``searcher``, ``solver`` and an optional ``model`` (one method of a comparison)
+            used instead of the config's own groups; its model is its own (none when it has no ``model``).
+        problem: an already built problem to share between methods (then ``robot`` is not built again).
+    """
+    if problem is None:
+        robot = ROBOTS.build(cfg.robot) if cfg.get("robot") is not None else None
+        problem = PROBLEMS.build(cfg.problem, robot=robot)
+    nodes = cfg if method is None else method
+    solver = SOLVERS.build(nodes.solver)
+    model = MODELS.build(nodes.model) if nodes.get("model") else None
+    searcher = SEARCHERS.build(nodes.searcher, model=model)
+    return Components(problem, searcher, solver, planner=f"{nodes.searcher.name}+{nodes.solver.name}")
 
 
 def task_seed(seed: int, group: int, trial: int) -> np.random.SeedSequence:
@@ -85,12 +95,15 @@ def plan_task(
     force_tol: float,
     torque_tol: float,
     plan_path: Path | None,
+    rejected_path: Path | None = None,
 ) -> dict[str, Any]:
     """Search one task, write its plan file, check the plan independently; return one row of results.
 
     The row's errors come from the plan file's own residual function (N, N·m); the ``valid`` flag is
     the independent check of every rule of the plan format, and ``success`` needs both the searcher's
-    verdict and that check.
+    verdict and that check; ``violations`` holds the first broken rules. A plan that breaks a rule is
+    written to ``rejected_path`` when one is given (so that ``plan_path`` only ever holds valid plans),
+    else to ``plan_path``.
     """
     result = comp.searcher.search(task, comp.solver, rng=rng)
     row: dict[str, Any] = {
@@ -119,6 +132,7 @@ def plan_task(
             force_error_max=np.nan,
             torque_error_max=np.nan,
             plan_file="",
+            violations="",
         )
         return row
     plan = plan_json(
@@ -130,6 +144,8 @@ def plan_task(
     violations = check_manipulation_plan(plan, force_tol=force_tol, torque_tol=torque_tol)
     if result.status == "found" and violations:
         log.warning("plan of task seed %s breaks the plan format: %s", task.seed, "; ".join(violations[:5]))
+    if violations and rejected_path is not None:
+        plan_path = rejected_path
     if plan_path is not None:
         save_plan(plan, plan_path)
     row.update(
@@ -141,6 +157,7 @@ def plan_task(
         torque_error_max=float(et.max()),
         plan_file=str(plan_path.name) if plan_path is not None else "",
         sequence=_sequence_text(result.state) if result.state else "",
+        violations="; ".join(violations[:3]),
     )
     return row
 
@@ -239,10 +256,16 @@ def write_table(rows: list[dict[str, Any]], columns: list[str], path_stem: Path)
         writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
         writer.writeheader()
         writer.writerows(rows)
+    md = markdown_table(rows, columns)
+    path_stem.with_suffix(".md").write_text(md)
+    return md
+
+
+def markdown_table(rows: list[dict[str, Any]], columns: list[str]) -> str:
+    """Rows as a Markdown table of ``columns`` (floats to 4 significant digits, NaN as '—')."""
     md = "| " + " | ".join(columns) + " |\n|" + "---|" * len(columns) + "\n"
     for row in rows:
         md += "| " + " | ".join(_fmt(row.get(c, "")) for c in columns) + " |\n"
-    path_stem.with_suffix(".md").write_text(md)
     return md
 
 

@@ -1,0 +1,398 @@
+"""Job ``compare``: several planning methods on the same seeded tasks, one table in the paper's layout."""
+
+from __future__ import annotations
+
+import json
+import logging
+import re
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig
+
+from contactplan.jobs.manipulation import (
+    SUMMARY_COLUMNS,
+    Components,
+    build_components,
+    markdown_table,
+    plan_task,
+    summarise,
+    task_seed,
+    write_table,
+)
+from contactplan.problems.cube.motion import check_primitives
+from contactplan.registry import JOBS
+
+log = logging.getLogger(__name__)
+
+TRIAL_COLUMNS = [
+    "method",
+    "group",
+    "trial",
+    "seed",
+    "status",
+    "valid",
+    "time_s",
+    "checks",
+    "force_error",
+    "torque_error",
+    "force_error_max",
+    "torque_error_max",
+    "sequence",
+    "plan_file",
+    "error",
+]
+
+# The numeric table (table.csv): the benchmark's summary columns with the method in front.
+TABLE_COLUMNS = ["task", "method", "label", *SUMMARY_COLUMNS[1:]]
+
+# The paper's layout (table.md): time over all trials, errors over the successful ones; the paper's error
+# columns are the residuals divided by the mass and the inertia (m/s², rad/s²), the N and N·m ones follow.
+PAPER_COLUMNS = [
+    "task",
+    "method",
+    "trials",
+    "success",
+    "time mean [s]",
+    "time worst [s]",
+    "error mean [m/s², rad/s²]",
+    "error worst [m/s², rad/s²]",
+    "error mean [N, N·m]",
+    "error worst [N, N·m]",
+]
+
+METHOD_KEYS = {"searcher", "solver", "model", "label", "force_tol", "torque_tol"}
+_SAFE_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+
+@dataclass
+class Method:
+    """One row kind of the table: a searcher and a solver (and a model), with its own plan tolerances.
+
+    Attributes:
+        key: the method's key under ``job.methods`` (also its folder under ``plans/``).
+        label: its name in the table (``label:``, else the key).
+        index: its position in ``job.methods`` (the order of the table's rows).
+        node: the method's config node (``searcher``, ``solver``, optional ``model``).
+        force_tol: bound on a plan's mean force residual for it to be valid, N.
+        torque_tol: bound on a plan's mean torque residual, N·m.
+    """
+
+    key: str
+    label: str
+    index: int
+    node: Any
+    force_tol: float
+    torque_tol: float
+
+
+def parse_methods(methods: Any, *, force_tol: float, torque_tol: float) -> list[Method]:
+    """Check ``job.methods`` and return its methods in order.
+
+    Args:
+        methods: mapping key -> node with ``searcher`` and ``solver`` (each with ``name:``) and optional
+            ``model``, ``label``, ``force_tol`` (N) and ``torque_tol`` (N·m).
+        force_tol: default bound on the mean force residual of a valid plan, N.
+        torque_tol: default bound on the mean torque residual, N·m.
+
+    Raises:
+        ValueError: no methods, a key that cannot be a folder name, a missing or unknown key in a method;
+            the message names the key.
+    """
+    if not isinstance(methods, Mapping) or not methods:
+        raise ValueError("job.methods must map method names to {searcher, solver}; it is empty")
+    out = []
+    for i, (key, node) in enumerate(methods.items()):
+        where = f"job.methods.{key}"
+        if not _SAFE_NAME.match(str(key)):
+            raise ValueError(f"{where}: a method name is letters, digits, '_', '-' or '.', got {key!r}")
+        if not isinstance(node, Mapping):
+            raise ValueError(f"{where} must be a mapping with searcher and solver, got {node!r}")
+        unknown = sorted(set(node) - METHOD_KEYS)
+        if unknown:
+            raise ValueError(
+                f"{where}.{unknown[0]} is not a method key; allowed: {', '.join(sorted(METHOD_KEYS))}"
+            )
+        for part in ("searcher", "solver"):
+            if not isinstance(node.get(part), Mapping) or "name" not in node[part]:
+                raise ValueError(f"{where}.{part} is missing (a {part} config node with name:)")
+        ftol = float(node.get("force_tol", force_tol))
+        ttol = float(node.get("torque_tol", torque_tol))
+        for name, tol in (("force_tol", ftol), ("torque_tol", ttol)):
+            if not tol > 0:
+                raise ValueError(f"{where}.{name} must be > 0, got {tol}")
+        out.append(Method(str(key), str(node.get("label") or key), i, node, ftol, ttol))
+    return out
+
+
+def check_shard(shard: Any, n_shards: Any) -> tuple[int, int]:
+    """``(shard, n_shards)`` as integers with ``0 <= shard < n_shards``; ValueError naming the key."""
+    if isinstance(n_shards, bool) or int(n_shards) != n_shards or n_shards < 1:
+        raise ValueError(f"job.n_shards must be an integer >= 1, got {n_shards!r}")
+    if isinstance(shard, bool) or int(shard) != shard or not 0 <= shard < n_shards:
+        raise ValueError(f"job.shard must be an integer in [0, job.n_shards = {n_shards}), got {shard!r}")
+    return int(shard), int(n_shards)
+
+
+def summarise_methods(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The table: one row per task group and method (groups, then methods, in their run order).
+
+    Each row holds ``summarise``'s columns (success rate and time over all trials, errors over the
+    successful ones) for one method on one group, plus ``method`` and ``label``. A trial that ended in
+    an error counts as a failure with the time it ran.
+
+    Args:
+        rows: trial rows with ``method``, ``method_index``, ``label``, ``group``, ``group_index``,
+            ``time_s``, ``success``, ``checks``, ``force_error``, ``torque_error`` (N, N·m), ``mass_kg``
+            and ``inertia_kgm2`` (the object's, to scale the errors as the paper's tables do).
+    """
+    groups = sorted({(r["group_index"], r["group"]) for r in rows})
+    methods = sorted({(r["method_index"], r["method"], r["label"]) for r in rows})
+    table = []
+    for _, group in groups:
+        for _, method, label in methods:
+            sel = [r for r in rows if r["group"] == group and r["method"] == method]
+            if not sel:
+                continue
+            s = summarise(group, sel, float(sel[0]["mass_kg"]), float(sel[0]["inertia_kgm2"]))
+            s.update(method=method, label=label)
+            table.append(s)
+    return table
+
+
+def table_metrics(rows: list[dict[str, Any]], table: list[dict[str, Any]]) -> dict[str, float]:
+    """Metrics ``<method>/<group>/<column>`` of every table row, and ``<method>/all/...`` over groups."""
+    metrics: dict[str, float] = {}
+    for s in table:
+        for c in SUMMARY_COLUMNS[1:]:
+            metrics[f"{s['method']}/{s['task']}/{c}"] = float(s[c])
+    for method in dict.fromkeys(r["method"] for r in rows):
+        sel = [r for r in rows if r["method"] == method]
+        metrics[f"{method}/all/success_rate"] = float(np.mean([bool(r["success"]) for r in sel]))
+        metrics[f"{method}/all/time_mean_s"] = float(np.mean([r["time_s"] for r in sel]))
+        metrics[f"{method}/all/errors"] = float(sum(r["status"] == "error" for r in sel))
+    metrics["all/trials"] = float(len(rows))
+    return {k: v for k, v in metrics.items() if np.isfinite(v)}
+
+
+def _pair(a: float, b: float, fmt: str) -> str:
+    if not (np.isfinite(a) and np.isfinite(b)):
+        return "—"
+    return f"{a:{fmt}}, {b:{fmt}}"
+
+
+def paper_rows(table: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The table's rows as the paper prints them: 2 decimals (so values <= 0.005 read 0.00), errors paired."""
+    out = []
+    for s in table:
+        out.append(
+            {
+                "task": s["task"],
+                "method": s["label"],
+                "trials": s["trials"],
+                "success": f"{100 * s['success_rate']:.0f}%",
+                "time mean [s]": f"{s['time_mean_s']:.2f}",
+                "time worst [s]": f"{s['time_worst_s']:.2f}",
+                "error mean [m/s², rad/s²]": _pair(
+                    s["force_err_mean_mps2"], s["torque_err_mean_radps2"], ".2f"
+                ),
+                "error worst [m/s², rad/s²]": _pair(
+                    s["force_err_worst_mps2"], s["torque_err_worst_radps2"], ".2f"
+                ),
+                "error mean [N, N·m]": _pair(s["force_err_mean_N"], s["torque_err_mean_Nm"], ".2e"),
+                "error worst [N, N·m]": _pair(s["force_err_worst_N"], s["torque_err_worst_Nm"], ".2e"),
+            }
+        )
+    return out
+
+
+def write_comparison(
+    rows: list[dict[str, Any]], out_dir: Path, *, header: str = ""
+) -> tuple[str, list[dict]]:
+    """Write ``table.md`` (the paper's layout, after ``header``) and ``table.csv`` (numbers) in ``out_dir``.
+
+    Returns:
+        The Markdown, and the table rows (``summarise_methods``).
+    """
+    table = summarise_methods(rows)
+    write_table(table, TABLE_COLUMNS, out_dir / "table")
+    md = markdown_table(paper_rows(table), PAPER_COLUMNS)
+    if header:
+        md = header.rstrip("\n") + "\n\n" + md
+    (out_dir / "table.md").write_text(md)
+    return md, table
+
+
+def sorted_trials(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Trial rows in the table's order: group, trial, method."""
+    return sorted(rows, key=lambda r: (r["group_index"], r["trial"], r["method_index"]))
+
+
+def _task_work(cfg: DictConfig, groups: list[list[str]], shard: int, n_shards: int) -> list[tuple[int, int]]:
+    trials = int(cfg.trials)
+    return [(g, t) for g in range(len(groups)) for t in range(trials) if t % n_shards == shard]
+
+
+def _jsonable(row: dict[str, Any]) -> dict[str, Any]:
+    out = {}
+    for k, v in row.items():
+        if isinstance(v, (np.bool_, bool)):
+            out[k] = bool(v)
+        elif isinstance(v, (np.integer,)):
+            out[k] = int(v)
+        elif isinstance(v, (np.floating, float)):
+            out[k] = float(v) if np.isfinite(v) else None
+        else:
+            out[k] = v
+    return out
+
+
+def run_trial(
+    method: Method,
+    comp: Components,
+    cfg: DictConfig,
+    group: int,
+    prims: list[str],
+    trial: int,
+    run_dir: Path,
+) -> dict[str, Any]:
+    """One method on trial ``trial`` of group ``group``; an exception is a row with status "error".
+
+    The task is drawn again for each method from the same seed (a task caches reachability and times,
+    which must not carry over from one method to the next); the searcher's generator is the one the
+    ``benchmark`` job gives the same trial, so a method here reproduces its benchmark run.
+    """
+    name = "+".join(prims)
+    seq = task_seed(cfg.seed, group, trial)
+    seed = int(seq.generate_state(1)[0])
+    base = {
+        "method": method.key,
+        "label": method.label,
+        "method_index": method.index,
+        "group": name,
+        "group_index": group,
+        "trial": trial,
+        "seed": seed,
+        "mass_kg": float(comp.problem.box.mass),
+        "inertia_kgm2": float(comp.problem.box.inertia[0, 0]),
+        "force_tol": method.force_tol,
+        "torque_tol": method.torque_tol,
+        "error": "",
+    }
+    rel = Path(method.key) / name / f"trial_{trial:03d}.json"
+    t0 = time.perf_counter()
+    try:
+        task = comp.problem.sample_task(np.random.default_rng(seq), seed=seed, primitives=prims)
+        rng = np.random.default_rng(task_seed(cfg.seed, 10_000 + group * int(cfg.trials) + trial, trial))
+        row = plan_task(
+            task,
+            comp,
+            rng,
+            force_tol=method.force_tol,
+            torque_tol=method.torque_tol,
+            plan_path=run_dir / "plans" / rel,
+            rejected_path=run_dir / "rejected" / rel,
+        )
+    except Exception as err:  # one method failing on one task must not stop the others
+        log.exception("method %s, group %s, trial %d failed", method.key, name, trial)
+        row = {
+            "status": "error",
+            "success": False,
+            "valid": False,
+            "time_s": time.perf_counter() - t0,
+            "checks": 0,
+            "force_error": np.nan,
+            "torque_error": np.nan,
+            "force_error_max": np.nan,
+            "torque_error_max": np.nan,
+            "plan_file": "",
+            "error": f"{type(err).__name__}: {err}",
+        }
+    else:
+        if row["plan_file"]:
+            row["plan_file"] = str(Path("plans" if row["valid"] else "rejected") / rel)
+        limit = cfg.job.get("time_limit_s")
+        if limit is not None and row["success"] and row["time_s"] > float(limit):
+            row.update(success=False, status="time_limit")
+    row.pop("primitives", None)
+    return {**base, **row}
+
+
+@JOBS.register("compare")
+def compare_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
+    """Run every method of ``job.methods`` on the same ``trials`` tasks of each group of ``job.tasks``.
+
+    Task t of group g is drawn from SeedSequence([seed, g, t]), as in ``benchmark``; with ``job.n_shards``
+    = n this run does the trials t with t % n == ``job.shard`` (``gather`` merges the shards). Writes
+    ``trials.jsonl`` (one line per method and trial as it finishes), ``trials.{csv,md}``, ``table.md``
+    (the paper's layout), ``table.csv`` (the numbers), ``time_per_method.png``, the valid plans in
+    ``plans/<method>/<group>/trial_XXX.json`` and those that break a rule of the plan format in
+    ``rejected/``. A trial counts as a success when the method found a plan that passes the plan check
+    (with the method's ``force_tol`` / ``torque_tol``) within ``job.time_limit_s`` (when set).
+
+    Metrics: ``<method>/<group>/success_rate``, ``.../time_mean_s``, ``.../time_worst_s``,
+    ``.../force_err_mean_N``, ... (the benchmark's summary columns), ``<method>/all/success_rate``,
+    ``<method>/all/time_mean_s``, ``<method>/all/errors`` and ``all/trials``.
+    """
+    from tqdm import tqdm
+
+    from contactplan.viz.tables import plot_time_per_method
+
+    trials = int(cfg.trials)
+    if trials < 1:
+        raise ValueError(f"trials must be >= 1, got {trials}")
+    if cfg.get("task_file"):
+        raise ValueError("task_file is not supported by job compare: give job.tasks")
+    groups = [check_primitives(list(g), "job.tasks") for g in cfg.job.tasks]
+    if not groups:
+        raise ValueError("job.tasks is empty")
+    shard, n_shards = check_shard(cfg.job.shard, cfg.job.n_shards)
+    limit = cfg.job.get("time_limit_s")
+    if limit is not None and not float(limit) > 0:
+        raise ValueError(f"job.time_limit_s must be > 0 or null, got {limit}")
+    methods = parse_methods(cfg.job.methods, force_tol=cfg.job.force_tol, torque_tol=cfg.job.torque_tol)
+    # every method is built before any trial runs, so that a bad method config fails at start
+    comps: dict[str, Components] = {}
+    problem = None
+    for m in methods:
+        comps[m.key] = build_components(cfg, method=m.node, problem=problem)
+        problem = comps[m.key].problem
+    work = _task_work(cfg, groups, shard, n_shards)
+    log.info(
+        "compare: %d methods (%s) on %d tasks (shard %d of %d)",
+        len(methods),
+        ", ".join(m.key for m in methods),
+        len(work),
+        shard,
+        n_shards,
+    )
+    jsonl = run_dir / "trials.jsonl"
+    jsonl.write_text("")
+    rows: list[dict[str, Any]] = []
+    bar = tqdm(total=len(work) * len(methods), desc="compare", unit="trial", disable=not cfg.job.progress)
+    for g, t in work:
+        for m in methods:
+            row = run_trial(m, comps[m.key], cfg, g, groups[g], t, run_dir)
+            row["shard"] = shard
+            rows.append(row)
+            # on disk as it comes: an interrupted run loses nothing already computed
+            with open(jsonl, "a") as fh:
+                fh.write(json.dumps(_jsonable(row)) + "\n")
+            bar.update()
+    bar.close()
+    if not rows:
+        raise ValueError(
+            f"job.shard = {shard} of job.n_shards = {n_shards} has no trials (trials = {trials})"
+        )
+    write_table(sorted_trials(rows), TRIAL_COLUMNS, run_dir / "trials")
+    md, table = write_comparison(rows, run_dir)
+    print(md, end="")
+    png = plot_time_per_method(rows, run_dir / "time_per_method.png")
+    logger.log_table("compare/table", TABLE_COLUMNS, [[s[c] for c in TABLE_COLUMNS] for s in table])
+    logger.log_table("compare/trials", TRIAL_COLUMNS, [[r.get(c, "") for c in TRIAL_COLUMNS] for r in rows])
+    logger.log_image("compare/time_per_method", png)
+    return table_metrics(rows, table)
