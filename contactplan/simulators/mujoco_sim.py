@@ -1,0 +1,281 @@
+"""Solo12 on stepping stones in MuJoCo (the URDF rebuilt with MjSpec: free joint, motors, floor, stones)."""
+
+from __future__ import annotations
+
+import logging
+import os
+import sys
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from contactplan.registry import SIMULATORS
+from contactplan.simulators.base import Contact, check_positive, check_scene, check_state, check_torque
+
+if TYPE_CHECKING:
+    from contactplan.robots.solo12 import Solo12
+
+log = logging.getLogger(__name__)
+
+_INTEGRATORS = ("euler", "implicitfast", "implicit", "rk4")
+_CONES = ("pyramidal", "elliptic")
+_OFFSCREEN_SIZE = (1920, 1080)  # largest render size, pixels (MuJoCo's offscreen buffer)
+
+
+def _import_mujoco() -> Any:
+    # Headless machines have no display for MuJoCo's default GLFW context: prefer EGL there. This only
+    # matters for render(); it must be decided before mujoco is first imported.
+    if "mujoco" not in sys.modules and not os.environ.get("DISPLAY"):
+        os.environ.setdefault("MUJOCO_GL", "egl")
+    import mujoco
+
+    return mujoco
+
+
+def _quat_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
+    x, y, z, w = quat_xyzw
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+@SIMULATORS.register("mujoco")
+class MuJoCoSimulator:
+    """MuJoCo physics of Solo12 on a floor and cylindrical stones.
+
+    The model is built with ``mujoco.MjSpec`` from ``Solo12.simulation_urdf`` (sphere feet of
+    ``foot_radius``; static links such as the feet kept as bodies): a free joint on ``base_link``, one
+    motor per actuated joint (control = torque, N.m, limited to the robot's torque limit), the floor plane
+    z = 0 and one cylinder per stone. Robot geoms collide with the floor and the stones but never with
+    each other; URDF visual geoms do not collide. States follow pinocchio's conventions (see
+    ``Simulator``): MuJoCo's quaternion is (w, x, y, z) and its free-joint linear velocity is in the world
+    frame; both are converted here.
+
+    Args:
+        dt: time step, s (1e-3: 1 kHz).
+        friction: sliding friction coefficient of every contact.
+        solref: MuJoCo contact (time constant s, damping ratio); the time constant must be >= 2 dt.
+        integrator: "euler", "implicitfast", "implicit" or "rk4".
+        cone: friction cone, "pyramidal" or "elliptic".
+    """
+
+    def __init__(
+        self,
+        *,
+        dt: float = 1e-3,
+        friction: float = 0.8,
+        solref: Sequence[float] = (0.005, 1.0),
+        integrator: str = "implicitfast",
+        cone: str = "elliptic",
+    ) -> None:
+        self.dt = check_positive("dt", dt)
+        self.friction = check_positive("friction", friction)
+        ref = tuple(float(x) for x in solref)
+        if len(ref) != 2 or not all(np.isfinite(ref)) or ref[0] < 2 * self.dt or ref[1] <= 0:
+            raise ValueError(
+                f"simulator.solref must be [time constant >= 2 dt (s), damping ratio > 0], got {solref!r}"
+            )
+        self.solref = ref
+        if integrator not in _INTEGRATORS:
+            raise ValueError(f"simulator.integrator must be one of {_INTEGRATORS}, got {integrator!r}")
+        self.integrator = integrator
+        if cone not in _CONES:
+            raise ValueError(f"simulator.cone must be one of {_CONES}, got {cone!r}")
+        self.cone = cone
+        self.time = 0.0
+        self.robot: Solo12 | None = None
+        self.model: Any = None
+        self.data: Any = None
+        self._renderers: dict[tuple[int, int], Any] = {}
+        self._render_failed = False
+
+    # ------------------------------------------------------------------ scene
+    def _build_spec(
+        self, robot: Solo12, xy: np.ndarray, h: np.ndarray, radius: float, kept: list[int]
+    ) -> Any:
+        mj = self._mj
+        urdf = robot.simulation_urdf()
+        compiler = '<mujoco><compiler strippath="false" discardvisual="false" fusestatic="false"/></mujoco>'
+        head, sep, tail = urdf.partition(">")  # after the opening <robot ...> tag
+        spec = mj.MjSpec.from_string(head + sep + compiler + tail)
+        spec.option.timestep = self.dt
+        spec.option.integrator = getattr(mj.mjtIntegrator, f"mjINT_{self.integrator.upper()}")
+        spec.option.cone = getattr(mj.mjtCone, f"mjCONE_{self.cone.upper()}")
+        spec.visual.global_.offwidth, spec.visual.global_.offheight = _OFFSCREEN_SIZE
+
+        friction = [self.friction, 0.005, 0.0001]
+        for geom in spec.geoms:
+            if geom.contype or geom.conaffinity:  # a URDF collision geom (visual geoms have 0 and 0)
+                geom.contype, geom.conaffinity = 1, 0  # touches the scene (conaffinity 1), never the robot
+                geom.friction = friction
+                geom.solref = self.solref
+                geom.condim = 3
+        spec.body("base_link").add_freejoint(name="root")
+        for name in robot.joint_names:
+            act = spec.add_actuator(name=name, target=name, trntype=mj.mjtTrn.mjTRN_JOINT)
+            act.ctrllimited = mj.mjtLimited.mjLIMITED_TRUE
+            act.ctrlrange = [-robot.torque_limit, robot.torque_limit]
+
+        world = spec.worldbody
+        world.add_light(pos=[0.0, 0.0, 3.0], dir=[0.0, 0.0, -1.0], type=mj.mjtLightType.mjLIGHT_DIRECTIONAL)
+        common = dict(contype=0, conaffinity=1, friction=friction, solref=self.solref, condim=3)
+        world.add_geom(
+            name="floor",
+            type=mj.mjtGeom.mjGEOM_PLANE,
+            size=[0.0, 0.0, 0.05],
+            rgba=[0.85, 0.85, 0.8, 1.0],
+            **common,
+        )
+        for i in kept:
+            world.add_geom(
+                name=f"stone_{i}",
+                type=mj.mjtGeom.mjGEOM_CYLINDER,
+                size=[radius, float(h[i]) / 2, 0.0],
+                pos=[float(xy[i, 0]), float(xy[i, 1]), float(h[i]) / 2],
+                rgba=[0.55, 0.55, 0.6, 1.0],
+                **common,
+            )
+        return spec
+
+    def load(
+        self, robot: Solo12, *, stones: np.ndarray, heights: np.ndarray, radius: float, removed: Sequence[int]
+    ) -> None:
+        """Build and compile the scene (see ``Simulator.load``); a second call replaces the previous one."""
+        self._mj = mj = _import_mujoco()
+        xy, h, radius, kept = check_scene(stones, heights, radius, removed)
+        self.close()
+        self.robot = robot
+        self.model = m = self._build_spec(robot, xy, h, radius, kept).compile()
+        self.data = mj.MjData(m)
+
+        self._qadr = np.array([m.joint(name).qposadr[0] for name in robot.joint_names])
+        self._vadr = np.array([m.joint(name).dofadr[0] for name in robot.joint_names])
+        root = m.joint("root")
+        self._root_q, self._root_v = int(root.qposadr[0]), int(root.dofadr[0])
+        if list(self._qadr) != list(range(7, 19)) or self._root_q != 0:
+            log.debug("MuJoCo joint layout differs from pinocchio's; mapped by name")
+        self._link_body = {m.body(b).name: b for b in range(1, m.nbody)}
+        self._foot_of_body = {self._link_body[name]: k for k, name in enumerate(robot.FOOT_LINKS)}
+        self._floor_geom = m.geom("floor").id
+        self._stone_of_geom = {m.geom(f"stone_{i}").id: i for i in kept}
+        self._force = np.zeros(6)
+        self.reset(robot.standing_configuration(), np.zeros(18))
+
+    def _require(self) -> Any:
+        if self.model is None or self.robot is None:
+            raise RuntimeError("MuJoCoSimulator: call load() first")
+        return self.data
+
+    # ------------------------------------------------------------------ state
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Set the state (pinocchio conventions, see ``Simulator.reset``) and the time to 0."""
+        d = self._require()
+        q, v = check_state(q, v)
+        self._mj.mj_resetData(self.model, d)
+        r, rv = self._root_q, self._root_v
+        d.qpos[r : r + 3] = q[:3]
+        d.qpos[r + 3 : r + 7] = (q[6], q[3], q[4], q[5])
+        d.qpos[self._qadr] = q[7:]
+        d.qvel[rv : rv + 3] = _quat_matrix(q[3:7]) @ v[:3]  # MuJoCo: world-frame linear velocity
+        d.qvel[rv + 3 : rv + 6] = v[3:6]  # MuJoCo: body-frame angular velocity, as pinocchio
+        d.qvel[self._vadr] = v[6:]
+        self._mj.mj_forward(self.model, d)
+        self.time = 0.0
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q (19,), v (18,)) in pinocchio conventions."""
+        d = self._require()
+        r, rv = self._root_q, self._root_v
+        w, x, y, z = d.qpos[r + 3 : r + 7]
+        quat = np.array([x, y, z, w]) / np.linalg.norm([x, y, z, w])
+        q = np.concatenate([d.qpos[r : r + 3], quat, d.qpos[self._qadr]])
+        v = np.concatenate(
+            [_quat_matrix(quat).T @ d.qvel[rv : rv + 3], d.qvel[rv + 3 : rv + 6], d.qvel[self._vadr]]
+        )
+        return q, v
+
+    def step(self, tau: np.ndarray) -> None:
+        """Apply (12,) joint torques (N.m, clipped to the robot's limit) for one step of ``dt``."""
+        d = self._require()
+        d.ctrl[:] = check_torque(tau, self.robot.torque_limit)
+        self._mj.mj_step(self.model, d)
+        self.time += self.dt
+
+    def contacts(self) -> list[Contact]:
+        """Every robot contact with the floor or a stone (at MuJoCo's point between the two surfaces)."""
+        d = self._require()
+        m = self.model
+        out = []
+        for i in range(d.ncon):
+            c = d.contact[i]
+            g1, g2 = int(c.geom1), int(c.geom2)
+            b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
+            robot_body, scene_geom = (b2, g1) if b1 == 0 else (b1, g2)
+            if scene_geom == self._floor_geom:
+                kind, stone = "floor", None
+            elif scene_geom in self._stone_of_geom:
+                kind, stone = "stone", self._stone_of_geom[scene_geom]
+            else:
+                continue
+            self._mj.mj_contactForce(m, d, i, self._force)
+            out.append(
+                Contact(
+                    link=m.body(robot_body).name,
+                    foot=self._foot_of_body.get(robot_body),
+                    body=kind,
+                    stone=stone,
+                    position=np.array(c.pos, dtype=float),
+                    normal_force=float(max(self._force[0], 0.0)),
+                )
+            )
+        return out
+
+    def link_positions(self, links: Sequence[str]) -> np.ndarray:
+        """(L, 3) world positions of the named URDF link frames (MuJoCo bodies), m."""
+        d = self._require()
+        self._mj.mj_kinematics(self.model, d)
+        out = []
+        for name in links:
+            if name not in self._link_body:
+                raise ValueError(f"links: unknown link '{name}'; known: {sorted(self._link_body)}")
+            out.append(d.xpos[self._link_body[name]].copy())
+        return np.asarray(out, dtype=float)
+
+    def render(
+        self, *, width: int, height: int, target: np.ndarray, distance: float, yaw: float, pitch: float
+    ) -> np.ndarray | None:
+        """(height, width, 3) uint8 image with ``mujoco.Renderer``, or None where no GL context exists."""
+        d = self._require()
+        if not 1 <= int(width) <= _OFFSCREEN_SIZE[0] or not 1 <= int(height) <= _OFFSCREEN_SIZE[1]:
+            raise ValueError(f"width and height must be within 1..{_OFFSCREEN_SIZE}, got {width} x {height}")
+        if self._render_failed:
+            return None
+        key = (int(width), int(height))
+        try:
+            if key not in self._renderers:
+                self._renderers[key] = self._mj.Renderer(self.model, height=key[1], width=key[0])
+            renderer = self._renderers[key]
+            camera = self._mj.MjvCamera()
+            camera.lookat[:] = np.asarray(target, dtype=float)
+            camera.distance, camera.azimuth, camera.elevation = float(distance), float(yaw), float(pitch)
+            renderer.update_scene(d, camera=camera)
+            return np.asarray(renderer.render(), dtype=np.uint8).copy()
+        except Exception as err:  # no GL context (EGL/OSMesa/GLFW missing): rendering is optional
+            log.warning("MuJoCo offscreen rendering is unavailable (%s); render() returns None", err)
+            self._render_failed = True
+            return None
+
+    def close(self) -> None:
+        """Free the renderers and drop the model; ``load`` must be called again before any other use."""
+        for renderer in self._renderers.values():
+            try:
+                renderer.close()
+            except Exception:  # a renderer whose context failed has nothing to free
+                pass
+        self._renderers.clear()
+        self.model = self.data = None

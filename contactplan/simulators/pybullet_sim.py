@@ -1,0 +1,272 @@
+"""Solo12 on stepping stones in PyBullet (DIRECT mode, torque-controlled joints)."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from collections.abc import Sequence
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from contactplan.registry import SIMULATORS
+from contactplan.simulators.base import Contact, check_positive, check_scene, check_state, check_torque
+
+if TYPE_CHECKING:
+    from contactplan.robots.solo12 import Solo12
+
+
+def _quat_matrix(quat: Sequence[float]) -> np.ndarray:
+    """(3, 3) rotation of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = quat
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+@SIMULATORS.register("pybullet")
+class PyBulletSimulator:
+    """PyBullet physics of Solo12 on a floor and cylindrical stones, one private DIRECT client per instance.
+
+    The robot is the URDF of ``Solo12.simulation_urdf`` (sphere feet of ``foot_radius``); its 12 revolute
+    joints are torque controlled (the default velocity motors are switched off) and have no damping;
+    links have no self-collision. States follow pinocchio's conventions (see ``Simulator``): PyBullet's
+    base pose is that of the base's inertial frame and its base velocity is world-frame, both are
+    converted to and from the base link frame and pinocchio's base-frame velocities here.
+
+    Args:
+        dt: time step, s (1e-3: 1 kHz).
+        friction: Coulomb friction coefficient of every robot link, the floor and the stones.
+        restitution: restitution of every contact (0: inelastic).
+        solver_iterations: iterations of PyBullet's constraint solver per step.
+        contact_erp: error reduction of contact constraints (PyBullet's default 0.2).
+    """
+
+    def __init__(
+        self,
+        *,
+        dt: float = 1e-3,
+        friction: float = 0.8,
+        restitution: float = 0.0,
+        solver_iterations: int = 50,
+        contact_erp: float = 0.2,
+    ) -> None:
+        self.dt = check_positive("dt", dt)
+        self.friction = check_positive("friction", friction)
+        if not np.isfinite(restitution) or not 0.0 <= restitution <= 1.0:
+            raise ValueError(f"simulator.restitution must be in [0, 1], got {restitution!r}")
+        self.restitution = float(restitution)
+        if (
+            isinstance(solver_iterations, bool)
+            or int(solver_iterations) != solver_iterations
+            or solver_iterations < 1
+        ):
+            raise ValueError(
+                f"simulator.solver_iterations must be an integer >= 1, got {solver_iterations!r}"
+            )
+        self.solver_iterations = int(solver_iterations)
+        if not np.isfinite(contact_erp) or not 0.0 < contact_erp <= 1.0:
+            raise ValueError(f"simulator.contact_erp must be in (0, 1], got {contact_erp!r}")
+        self.contact_erp = float(contact_erp)
+        self.time = 0.0
+        self._client: Any = None
+        self.robot: Solo12 | None = None
+
+    # ------------------------------------------------------------------ scene
+    def load(
+        self, robot: Solo12, *, stones: np.ndarray, heights: np.ndarray, radius: float, removed: Sequence[int]
+    ) -> None:
+        """Build the scene (see ``Simulator.load``); a second call replaces the previous scene."""
+        import pybullet
+        from pybullet_utils import bullet_client
+
+        xy, h, radius, kept = check_scene(stones, heights, radius, removed)
+        if self._client is None:
+            self._client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        p = self._client
+        p.resetSimulation()
+        p.setGravity(0.0, 0.0, -9.81)
+        p.setTimeStep(self.dt)
+        p.setPhysicsEngineParameter(
+            numSolverIterations=self.solver_iterations, erp=self.contact_erp, contactERP=self.contact_erp
+        )
+        self.robot = robot
+        self._pb = pybullet
+
+        plane = p.createCollisionShape(pybullet.GEOM_PLANE)
+        self._floor = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=plane)
+        self._stone_of_body: dict[int, int] = {}
+        for i in kept:
+            shape = p.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=float(h[i]))
+            visual = p.createVisualShape(
+                pybullet.GEOM_CYLINDER, radius=radius, length=float(h[i]), rgbaColor=(0.6, 0.6, 0.6, 1.0)
+            )
+            body = p.createMultiBody(
+                baseMass=0.0,
+                baseCollisionShapeIndex=shape,
+                baseVisualShapeIndex=visual,
+                basePosition=(float(xy[i, 0]), float(xy[i, 1]), float(h[i]) / 2),
+            )
+            self._stone_of_body[body] = i
+
+        # loadURDF reads a file: write the simulation URDF (absolute mesh paths) to a temporary one.
+        fd, path = tempfile.mkstemp(suffix=".urdf", prefix="solo12_")
+        try:
+            with os.fdopen(fd, "w") as f:
+                f.write(robot.simulation_urdf())
+            q0 = robot.standing_configuration()
+            self._robot_id = p.loadURDF(
+                path,
+                basePosition=q0[:3].tolist(),
+                useFixedBase=False,
+                flags=pybullet.URDF_USE_INERTIA_FROM_FILE,
+            )
+        finally:
+            os.unlink(path)
+
+        rid = self._robot_id
+        self._link_index = {p.getBodyInfo(rid)[0].decode(): -1}
+        joint_of_name = {}
+        for j in range(p.getNumJoints(rid)):
+            info = p.getJointInfo(rid, j)
+            joint_of_name[info[1].decode()] = j
+            self._link_index[info[12].decode()] = j
+        missing = [name for name in robot.joint_names if name not in joint_of_name]
+        if missing:
+            raise ValueError(f"the PyBullet model lacks the joints {missing}")
+        self._joints = [joint_of_name[name] for name in robot.joint_names]  # pinocchio order -> PyBullet
+        self._link_name = {index: name for name, index in self._link_index.items()}
+        self._foot_of_link = {self._link_index[name]: k for k, name in enumerate(robot.FOOT_LINKS)}
+        for link in range(-1, p.getNumJoints(rid)):
+            p.changeDynamics(
+                rid,
+                link,
+                lateralFriction=self.friction,
+                restitution=self.restitution,
+                linearDamping=0.0,
+                angularDamping=0.0,
+                jointDamping=0.0,
+            )
+        for body in (self._floor, *self._stone_of_body):
+            p.changeDynamics(body, -1, lateralFriction=self.friction, restitution=self.restitution)
+        # Torque control: the default velocity motors (max force 0) would otherwise hold the joints.
+        p.setJointMotorControlArray(
+            rid, self._joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self._joints)
+        )
+        dyn = p.getDynamicsInfo(rid, -1)
+        self._base_inertial = (tuple(dyn[3]), tuple(dyn[4]))  # inertial frame in the base link frame
+        self._base_inertial_inv = p.invertTransform(*self._base_inertial)
+        self.reset(q0, np.zeros(18))
+
+    def _require(self) -> Any:
+        if self._client is None or self.robot is None:
+            raise RuntimeError("PyBulletSimulator: call load() first")
+        return self._client
+
+    # ------------------------------------------------------------------ state
+    def reset(self, q: np.ndarray, v: np.ndarray) -> None:
+        """Set the state (pinocchio conventions, see ``Simulator.reset``) and the time to 0."""
+        p = self._require()
+        q, v = check_state(q, v)
+        rot = _quat_matrix(q[3:7])
+        com_pos, com_orn = p.multiplyTransforms(q[:3].tolist(), q[3:7].tolist(), *self._base_inertial)
+        omega = rot @ v[3:6]
+        lin_com = rot @ v[:3] + np.cross(omega, np.asarray(com_pos) - q[:3])
+        p.resetBasePositionAndOrientation(self._robot_id, com_pos, com_orn)
+        p.resetBaseVelocity(self._robot_id, lin_com.tolist(), omega.tolist())
+        for k, j in enumerate(self._joints):
+            p.resetJointState(self._robot_id, j, float(q[7 + k]), float(v[6 + k]))
+        self.time = 0.0
+
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q (19,), v (18,)) in pinocchio conventions."""
+        p = self._require()
+        com_pos, com_orn = p.getBasePositionAndOrientation(self._robot_id)
+        lin_com, omega = p.getBaseVelocity(self._robot_id)
+        pos, orn = p.multiplyTransforms(com_pos, com_orn, *self._base_inertial_inv)
+        rot = _quat_matrix(orn)
+        omega = np.asarray(omega)
+        lin = np.asarray(lin_com) + np.cross(omega, np.asarray(pos) - np.asarray(com_pos))
+        joints = p.getJointStates(self._robot_id, self._joints)
+        q = np.concatenate([pos, orn, [s[0] for s in joints]])
+        v = np.concatenate([rot.T @ lin, rot.T @ omega, [s[1] for s in joints]])
+        return q, v
+
+    def step(self, tau: np.ndarray) -> None:
+        """Apply (12,) joint torques (N.m, clipped to the robot's limit) for one step of ``dt``."""
+        p = self._require()
+        tau = check_torque(tau, self.robot.torque_limit)
+        p.setJointMotorControlArray(
+            self._robot_id, self._joints, self._pb.TORQUE_CONTROL, forces=tau.tolist()
+        )
+        p.stepSimulation()
+        self.time += self.dt
+
+    def contacts(self) -> list[Contact]:
+        """Every robot contact point with the floor or a stone; position on the scene body, world frame."""
+        p = self._require()
+        out = []
+        for c in p.getContactPoints(bodyA=self._robot_id):
+            body_b, link_a = c[2], c[3]
+            if body_b == self._floor:
+                kind, stone = "floor", None
+            elif body_b in self._stone_of_body:
+                kind, stone = "stone", self._stone_of_body[body_b]
+            else:
+                continue
+            out.append(
+                Contact(
+                    link=self._link_name[link_a],
+                    foot=self._foot_of_link.get(link_a),
+                    body=kind,
+                    stone=stone,
+                    position=np.asarray(c[6], dtype=float),
+                    normal_force=float(c[9]),
+                )
+            )
+        return out
+
+    def link_positions(self, links: Sequence[str]) -> np.ndarray:
+        """(L, 3) world positions of the named URDF link frames, m (PyBullet's forward kinematics)."""
+        p = self._require()
+        out = []
+        for name in links:
+            if name not in self._link_index:
+                raise ValueError(f"links: unknown link '{name}'; known: {sorted(self._link_index)}")
+            index = self._link_index[name]
+            if index == -1:
+                out.append(self.state()[0][:3])
+            else:
+                out.append(p.getLinkState(self._robot_id, index, computeForwardKinematics=True)[4])
+        return np.asarray(out, dtype=float)
+
+    def render(
+        self, *, width: int, height: int, target: np.ndarray, distance: float, yaw: float, pitch: float
+    ) -> np.ndarray | None:
+        """(height, width, 3) uint8 image from PyBullet's software renderer (works in DIRECT mode)."""
+        p = self._require()
+        if int(width) < 1 or int(height) < 1:
+            raise ValueError(f"width and height must be >= 1 pixel, got {width} x {height}")
+        view = p.computeViewMatrixFromYawPitchRoll(
+            cameraTargetPosition=np.asarray(target, dtype=float).tolist(),
+            distance=float(distance),
+            yaw=float(yaw),
+            pitch=float(pitch),
+            roll=0.0,
+            upAxisIndex=2,
+        )
+        proj = p.computeProjectionMatrixFOV(fov=60.0, aspect=width / height, nearVal=0.01, farVal=20.0)
+        _, _, rgba, _, _ = p.getCameraImage(
+            int(width), int(height), view, proj, renderer=self._pb.ER_TINY_RENDERER
+        )
+        return np.asarray(rgba, dtype=np.uint8).reshape(int(height), int(width), 4)[..., :3].copy()
+
+    def close(self) -> None:
+        """Disconnect this instance's PyBullet client."""
+        if self._client is not None:
+            self._client.disconnect()
+            self._client = None
