@@ -20,6 +20,8 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.jobs.plan",
     "contactplan.jobs.benchmark",
     "contactplan.jobs.sequence_stats",
+    "contactplan.jobs.compare",
+    "contactplan.jobs.gather",
 ]
 
 
