@@ -19,7 +19,7 @@ from contactplan.jobs.compare import (
     table_metrics,
     write_comparison,
 )
-from contactplan.jobs.manipulation import write_table
+from contactplan.jobs.manipulation import markdown_table, write_table
 from contactplan.registry import JOBS
 
 log = logging.getLogger(__name__)
@@ -66,13 +66,13 @@ class Unit:
 
 
 def parse_overrides(lines: list[str]) -> dict[str, str]:
-    """``["+experiment=table1", "seed=1"]`` -> ``{"experiment": "table1", "seed": "1"}`` (no prefixes)."""
+    """``["+experiment=table1", "seed=1"]`` -> ``{"experiment": "table1", "seed": "1"}`` (no "+")."""
     out = {}
     for line in lines:
         key, sep, value = str(line).partition("=")
         if not sep:
             raise ValueError(f"override {line!r} is not key=value")
-        out[key.lstrip("+~")] = value
+        out[key.lstrip("+")] = value
     return out
 
 
@@ -242,7 +242,13 @@ def gather(sweep_dir: Path, out_dir: Path) -> dict[str, float]:
         row.update({k: r.overrides.get(k, "") for k in keys})
         row.update({m: (r.metrics or {}).get(m, float("nan")) for m in metric_names})
         table.append(row)
-    md = write_table(table, ["run", "status", *keys, *metric_names], out_dir / "runs")
+    write_table(table, ["run", "status", *keys, *metric_names], out_dir / "runs")
+    # the Markdown shows the overrides that tell the runs apart; the shared ones once, above
+    shown = varying_keys(runs)
+    shared = [f"{k}={v}" for k, v in sorted(runs[0].overrides.items()) if k not in shown]
+    md = f"{len(runs)} sub-runs of {sweep_dir}; shared overrides: {' '.join(shared) or 'none'}\n\n"
+    md += markdown_table(table, ["run", "status", *shown, *metric_names])
+    (out_dir / "runs.md").write_text(md)
     if missing:
         md += f"\nMissing (no metrics.json): {', '.join(missing)}\n"
         (out_dir / "runs.md").write_text(md)
