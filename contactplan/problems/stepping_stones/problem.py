@@ -1,0 +1,406 @@
+"""The stepping-stone search problem: which 4 stones Solo12 jumps to next, from the start to the goal."""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from contactplan.problems.base import Evaluation
+from contactplan.problems.stepping_stones.terrain import (
+    FEET,
+    Stance,
+    Terrain,
+    check_terrain_params,
+    generate_terrain,
+    legs_cross,
+    load_terrain,
+    terrain_json,
+)
+from contactplan.registry import PROBLEMS
+
+__all__ = ["SteppingStonesProblem", "SteppingStonesTask", "plan_json", "shaping"]
+
+State = tuple[Stance, ...]
+TERMINAL_REWARDS = ("binary", "shaped")
+_GAIT_KEYS = ("name", "period", "stance_fraction", "knot_dt", "mu")
+_REPORTED_KEYS = ("found", "solve_time_s", "dynamic_checks", "planner")
+_CENTROIDAL_KEYS = ("time", "com", "com_velocity", "angular_momentum", "contact", "feet", "forces")
+_EXECUTION_KEYS = ("simulator", "dt", "success", "duration_s", "base", "final_feet_stones")
+_ELLIPSE_SLACK = 1e-9  # a stone exactly on an ellipse (alpha = 0 grids) counts as inside
+
+
+def shaping(x: float | np.ndarray) -> float | np.ndarray:
+    """The reward shaping of eq. 2: sigma(x) = sigmoid(5 (x - 1)), mapping [0, 1] to [0.0067, 0.5]."""
+    return 1.0 / (1.0 + np.exp(-5.0 * (np.asarray(x, dtype=float) - 1.0)))
+
+
+@dataclass(eq=False)
+class SteppingStonesTask:
+    """One terrain with its start and goal; implements the SearchProblem protocol.
+
+    A state is the tuple of stances so far, each a 4-tuple of stone ids (FL, FR, HL, HR); the root is
+    ``(terrain.start,)``; an action is the next stance (a jump of all four feet). See
+    :class:`SteppingStonesProblem` for the pruning and the reward. ``timing`` adds up, over the search, the
+    seconds spent in pruning (``pruning_s``), in the dynamic checker (``checker_s``) and in each phase the
+    checker reports in a ``stats`` dict (``checker_<phase>_s``).
+    """
+
+    terrain: Terrain
+    foot_ellipse_scale: float = 1.1
+    d_step: float = 0.25
+    centre_ellipse_ratio: float = 0.65
+    keep_fraction: float = 1.0 / 3.0
+    max_jumps: int = 12
+    start_repeats: int = 2
+    reward_weight: float = 1.0
+    terminal_reward: str = "binary"
+    checker: Any = None
+    robot: Any = None
+    timing: dict[str, float] = field(default_factory=dict, repr=False)
+    _successors: dict[Stance, tuple[Stance, ...]] = field(default_factory=dict, repr=False)
+    _rewards: dict[Stance, float] = field(default_factory=dict, repr=False)
+
+    def __post_init__(self) -> None:
+        ter = self.terrain
+        self._xyz = ter.stones
+        self._ids = np.nonzero(ter.available)[0]
+        self._goal_xyz = ter.stones[list(ter.goal)]  # (4, 3)
+        self._foot_axes = np.array(ter.spacing) * (self.foot_ellipse_scale + ter.alpha_xy / 2)
+        self._centre_axes = np.array([self.d_step, self.centre_ellipse_ratio * self.d_step])
+        avail = ter.stones[self._ids]
+        diff = avail[:, None, :] - avail[None, :, :]
+        self.d_max = float(np.sqrt((diff**2).sum(axis=-1).max())) if len(avail) > 1 else 1.0
+
+    # --------------------------------------------------------------- SearchProblem
+    def root(self) -> State:
+        return (self.terrain.start,)
+
+    def at_goal(self, state: State) -> bool:
+        """Whether the last stance is the goal, foot by foot."""
+        return tuple(state[-1]) == self.terrain.goal
+
+    def n_jumps(self, state: State) -> int:
+        """Jumps searched so far (the start stance is not a jump)."""
+        return len(state) - 1
+
+    def is_terminal(self, state: State) -> bool:
+        if self.at_goal(state) or self.n_jumps(state) >= self.max_jumps:
+            return True
+        return not self.successors(state[-1])
+
+    def actions(self, state: State) -> Sequence[Stance]:
+        if self.at_goal(state) or self.n_jumps(state) >= self.max_jumps:
+            return ()
+        return self.successors(state[-1])
+
+    def step(self, state: State, action: Stance) -> State:
+        return (*state, tuple(int(s) for s in action))
+
+    def shaped_reward(self, state: State) -> float:
+        """Eq. 2 without W: sigma(mean over feet of 1 - |c_foot - g_foot| / d_max), in (0, 1).
+
+        c and g are stone top centres (world frame, 3-D, m); d_max is the largest distance between two
+        available stones.
+        """
+        stance = state[-1]
+        reward = self._rewards.get(stance)
+        if reward is None:  # MCTS's greedy expansion scores every sibling at every visit: cache per stance
+            reward = float(shaping(1.0 - self.goal_distance(stance) / self.d_max))
+            self._rewards[stance] = reward
+        return reward
+
+    def evaluate(self, state: State, solver: Any) -> Evaluation:
+        """Dynamic feasibility of a terminal state.
+
+        A state whose last stance is not the goal (horizon reached or dead end) scores -W, infeasible,
+        without a check. At the goal, ``checker.check(terrain, jumps, solver)`` runs on the full stance list
+        (:meth:`jump_list`); reward W if feasible, else -W (``terminal_reward: binary``) or W * sigma(score)
+        (``shaped``, with the checker's partial progress ``score`` in [0, 1]).
+
+        Raises:
+            RuntimeError: the task has no checker.
+        """
+        if not self.at_goal(state):
+            return Evaluation(reward=-self.reward_weight, feasible=False, solution=None, time_s=0.0)
+        if self.checker is None:
+            raise RuntimeError(
+                "problem.stepping_stones has no dynamic checker: build it with checker=... "
+                "(an object with check(terrain, jumps, solver))"
+            )
+        t0 = time.perf_counter()
+        result = self.checker.check(self.terrain, self.jump_list(state), solver)
+        wall = time.perf_counter() - t0
+        self.timing["checker_s"] = self.timing.get("checker_s", 0.0) + wall
+        for key, value in (getattr(result, "stats", None) or {}).items():
+            if isinstance(value, (int, float)):
+                self.timing[f"checker_{key}"] = self.timing.get(f"checker_{key}", 0.0) + float(value)
+        feasible = bool(result.feasible)
+        if feasible:
+            reward = self.reward_weight
+        elif self.terminal_reward == "shaped":
+            score = float(getattr(result, "score", 0.0))
+            score = min(max(score, 0.0), 1.0) if math.isfinite(score) else 0.0
+            reward = self.reward_weight * float(shaping(score))
+        else:
+            reward = -self.reward_weight
+        time_s = float(getattr(result, "time_s", wall))
+        return Evaluation(reward=reward, feasible=feasible, solution=result, time_s=time_s)
+
+    # --------------------------------------------------------------- helpers
+    def jump_list(self, state: State) -> list[Stance]:
+        """The stances the robot takes: ``[start] * start_repeats + state[1:]`` (first = start)."""
+        return [self.terrain.start] * self.start_repeats + [tuple(int(s) for s in st) for st in state[1:]]
+
+    def goal_distance(self, stance: Sequence[int]) -> float:
+        """Mean over feet of |stone - goal stone| (3-D stone top centres), m."""
+        return float(np.linalg.norm(self._xyz[list(stance)] - self._goal_xyz, axis=1).mean())
+
+    def successors(self, stance: Stance) -> tuple[Stance, ...]:
+        """The pruned next stances from ``stance`` (cached), closest to the goal first.
+
+        Per foot, the available stones inside the ellipse of semi-axes (e_x, e_y) * (scale + alpha_xy / 2)
+        about its stone; of their combinations, those whose 4-foot centre moves inside the ellipse
+        (d_step, ratio * d_step) (axes along x, y), on 4 different stones, with legs not crossing, other
+        than ``stance`` itself; then the best ``keep_fraction`` (rounded up, at least 1) by goal distance.
+        """
+        stance = tuple(int(s) for s in stance)
+        if stance in self._successors:
+            return self._successors[stance]
+        t0 = time.perf_counter()
+        xy = self._xyz[:, :2]
+        cur = xy[list(stance)]  # (4, 2)
+        per_foot = []
+        for j in range(4):
+            d = (xy[self._ids] - cur[j]) / self._foot_axes
+            per_foot.append(self._ids[(d**2).sum(axis=1) <= 1.0 + _ELLIPSE_SLACK])
+        grids = np.meshgrid(*per_foot, indexing="ij")
+        combos = np.stack([g.reshape(-1) for g in grids], axis=1)  # (M, 4)
+        pos = xy[combos]  # (M, 4, 2)
+        move = (pos.mean(axis=1) - cur.mean(axis=0)) / self._centre_axes
+        keep = (move**2).sum(axis=1) <= 1.0 + _ELLIPSE_SLACK
+        srt = np.sort(combos, axis=1)
+        keep &= np.all(srt[:, 1:] != srt[:, :-1], axis=1)
+        keep &= np.any(combos != np.array(stance), axis=1)
+        combos, pos = combos[keep], pos[keep]
+        combos = combos[~legs_cross(pos)]
+        if combos.shape[0]:
+            dist = np.linalg.norm(self._xyz[combos] - self._goal_xyz[None], axis=2).mean(axis=1)
+            order = np.argsort(dist, kind="stable")
+            n_keep = max(1, math.ceil(combos.shape[0] * self.keep_fraction - 1e-9))
+            combos = combos[order[:n_keep]]
+        result = tuple(map(tuple, combos.tolist()))
+        self._successors[stance] = result  # type: ignore[assignment]
+        self.timing["pruning_s"] = self.timing.get("pruning_s", 0.0) + time.perf_counter() - t0
+        return result  # type: ignore[return-value]
+
+
+@PROBLEMS.register("stepping_stones")
+class SteppingStonesProblem:
+    """Solo12 jumping on stepping stones (paper sec. 4.1, SPEC.md "Locomotion"): draws or reads terrains.
+
+    Frames and units: world frame, x front, y left, z up, the floor at z = 0; lengths in m. Stones are
+    cylinders of radius ``radius`` on a grid of spacing (e_x, e_y) centred on the origin, ids
+    ``i_x * n_y + i_y`` (see :mod:`contactplan.problems.stepping_stones.terrain`); feet in the order FL, FR,
+    HL, HR. The robot starts on the nominal stance about the grid centre.
+
+    Search (SPEC.md "Search"): a state is the sequence of stances; an action the next stance. Pruning: per
+    foot, available stones inside the ellipse (e_x, e_y) * (foot_ellipse_scale + alpha_xy / 2) about its
+    stone; the 4-foot centre moves inside the ellipse (d_step, centre_ellipse_ratio * d_step); four
+    different stones; legs not crossing (FL-HL vs FR-HR and FL-FR vs HL-HR, xy); staying in place excluded;
+    the best ``keep_fraction`` (rounded up, at least 1) by goal distance kept, closest first.
+
+    Reward: a non-terminal state scores eq. 2 without W, sigma(mean over feet of 1 - |c - g| / d_max) with
+    sigma(x) = sigmoid(5 (x - 1)) and d_max the largest distance between available stones. A terminal state
+    is the goal, or ``max_jumps`` searched jumps, or a stance without successors; only the goal is checked:
+    the checker gets ``[start] * start_repeats + searched stances`` and the reward is +W (feasible) or -W
+    (``binary``) / W * sigma(score) (``shaped``); any other terminal state scores -W unchecked.
+
+    Args:
+        grid: (n_x, n_y) stones per axis.
+        spacing: (e_x, e_y) grid spacing, m.
+        radius: stone top radius, m.
+        height: nominal stone height, m.
+        alpha_xy: stone centre randomisation in [0, 1].
+        alpha_h: stone height randomisation in [0, 1).
+        n_removed: stones removed per map (never start stones).
+        goal_distance: (d_min, d_max) from the start centre to the goal centre, m.
+        goal_tolerance: goal stones within this of a translated nominal stance, m.
+        foot_ellipse_scale: per-foot reach ellipse (e_x, e_y) * (scale + alpha_xy / 2).
+        d_step: the centre's longitudinal reach per jump, m.
+        centre_ellipse_ratio: lateral / longitudinal semi-axis of the centre ellipse.
+        keep_fraction: fraction of the pruned stances kept, by goal distance, in (0, 1].
+        max_jumps: horizon: searched jumps after which a state not at the goal is terminal and infeasible
+            (12 by default: the goal is 2-3 jumps away, 12 leaves room for detours around removed stones).
+        start_repeats: how many times the start stance opens the checked jump list (>= 1).
+        reward_weight: W.
+        terminal_reward: "binary" (+-W) or "shaped" (W * sigma(score) for an infeasible goal plan).
+        checker: the dynamic feasibility check, ``check(terrain, jumps, solver)`` returning an object with
+            ``feasible``, ``score`` and ``time_s`` (runtime dependency).
+        robot: the robot model (runtime dependency, kept for the checker; unused by the search).
+    """
+
+    def __init__(
+        self,
+        *,
+        grid: Sequence[int] = (9, 9),
+        spacing: Sequence[float] = (0.19, 0.147),
+        radius: float = 0.044,
+        height: float = 0.10,
+        alpha_xy: float = 0.0,
+        alpha_h: float = 0.0,
+        n_removed: int = 9,
+        goal_distance: Sequence[float] = (0.28, 0.42),
+        goal_tolerance: float = 0.07,
+        foot_ellipse_scale: float = 1.1,
+        d_step: float = 0.25,
+        centre_ellipse_ratio: float = 0.65,
+        keep_fraction: float = 1.0 / 3.0,
+        max_jumps: int = 12,
+        start_repeats: int = 2,
+        reward_weight: float = 1.0,
+        terminal_reward: str = "binary",
+        checker: Any = None,
+        robot: Any = None,
+    ) -> None:
+        self.terrain_params = check_terrain_params(
+            grid=grid,
+            spacing=spacing,
+            radius=radius,
+            height=height,
+            alpha_xy=alpha_xy,
+            alpha_h=alpha_h,
+            n_removed=n_removed,
+            goal_distance=goal_distance,
+            goal_tolerance=goal_tolerance,
+        )
+        for key, value in (
+            ("foot_ellipse_scale", foot_ellipse_scale),
+            ("d_step", d_step),
+            ("centre_ellipse_ratio", centre_ellipse_ratio),
+            ("reward_weight", reward_weight),
+        ):
+            if not (isinstance(value, (int, float)) and value > 0):
+                raise ValueError(f"problem.{key} must be > 0, got {value!r}")
+        if not 0 < keep_fraction <= 1:
+            raise ValueError(f"problem.keep_fraction must be in (0, 1], got {keep_fraction}")
+        for key, value in (("max_jumps", max_jumps), ("start_repeats", start_repeats)):
+            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
+                raise ValueError(f"problem.{key} must be an integer >= 1, got {value!r}")
+        if terminal_reward not in TERMINAL_REWARDS:
+            raise ValueError(
+                f"problem.terminal_reward must be one of {', '.join(TERMINAL_REWARDS)}, "
+                f"got {terminal_reward!r}"
+            )
+        self.search_params = {
+            "foot_ellipse_scale": float(foot_ellipse_scale),
+            "d_step": float(d_step),
+            "centre_ellipse_ratio": float(centre_ellipse_ratio),
+            "keep_fraction": float(keep_fraction),
+            "max_jumps": int(max_jumps),
+            "start_repeats": int(start_repeats),
+            "reward_weight": float(reward_weight),
+            "terminal_reward": terminal_reward,
+        }
+        self.checker, self.robot = checker, robot
+
+    def sample_task(self, rng: np.random.Generator, *, seed: int | None = None) -> SteppingStonesTask:
+        """Draw a terrain, its removed stones and a goal from ``rng``."""
+        return self.task(generate_terrain(rng=rng, seed=seed, **self.terrain_params))
+
+    def task(self, terrain: Terrain) -> SteppingStonesTask:
+        """The search task on a given terrain (its own start and goal)."""
+        return SteppingStonesTask(
+            terrain=terrain, checker=self.checker, robot=self.robot, **self.search_params
+        )
+
+    def load_task(self, path: str | os.PathLike) -> SteppingStonesTask:
+        """The task on a terrain file or a plan file (see ``load_terrain``)."""
+        return self.task(load_terrain(path))
+
+
+def _plain(value: Any) -> Any:
+    """Numpy arrays and scalars (nested in dicts and lists) to plain Python values."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, Mapping):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    return value
+
+
+def _section(value: Mapping[str, Any] | None, keys: Sequence[str], name: str) -> dict[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ValueError(f"plan_json: {name} must be a mapping with keys {', '.join(keys)}")
+    missing = [k for k in keys if k not in value]
+    if missing:
+        raise ValueError(f"plan_json: {name} lacks the key(s) {', '.join(f'{name}.{k}' for k in missing)}")
+    return _plain(value)
+
+
+def plan_json(
+    task: SteppingStonesTask,
+    jumps: Sequence[Sequence[int]],
+    *,
+    centroidal: Mapping[str, Any] | None = None,
+    execution: Mapping[str, Any] | None = None,
+    reported: Mapping[str, Any],
+    robot_mass: float,
+    gait: Mapping[str, Any],
+) -> dict:
+    """The plan in the format of ``schemas/stepping_stones_plan.md`` (world frame, SI units).
+
+    Args:
+        task: the task planned.
+        jumps: every stance (FL, FR, HL, HR stone ids), start repetitions included (``task.jump_list``).
+        centroidal: optional trajectory (``time`` (K,), ``com`` / ``com_velocity`` / ``angular_momentum``
+            (K, 3), ``contact`` (K, 4) bool, ``feet`` / ``forces`` (K, 4, 3); m, m/s, N·m·s, N).
+        execution: optional physics run (``simulator``, ``dt``, ``success``, ``duration_s``, ``base``
+            (S, 8) [t, x, y, z, qx, qy, qz, qw], ``final_feet_stones``).
+        reported: ``found``, ``solve_time_s``, ``dynamic_checks``, ``planner`` and any extra keys.
+        robot_mass: kg, the mass the planner used.
+        gait: ``name``, ``period``, ``stance_fraction``, ``knot_dt``, ``mu`` and any extra keys.
+
+    Raises:
+        ValueError: a section lacks a required key (named), or a stance is not 4 stone ids.
+    """
+    from contactplan.plan import STEPPING_STONES_SCHEMA
+
+    ter = task.terrain
+    stances = []
+    for k, stance in enumerate(jumps):
+        ids = [int(s) for s in stance]
+        if len(ids) != 4:
+            raise ValueError(
+                f"plan_json: jumps[{k}] must be 4 stone ids (FL, FR, HL, HR), got {list(stance)}"
+            )
+        stances.append(ids)
+    if not robot_mass > 0:
+        raise ValueError(f"plan_json: robot_mass must be > 0 (kg), got {robot_mass}")
+    plan: dict[str, Any] = {
+        "schema": STEPPING_STONES_SCHEMA,
+        "terrain": terrain_json(ter),
+        "robot": {
+            "name": getattr(task.robot, "name", "solo12"),
+            "mass": float(robot_mass),
+            "feet": list(FEET),
+        },
+        "start": list(ter.start),
+        "goal": list(ter.goal),
+        "gait": _section(gait, _GAIT_KEYS, "gait"),
+        "jumps": stances,
+    }
+    if centroidal is not None:
+        plan["centroidal"] = _section(centroidal, _CENTROIDAL_KEYS, "centroidal")
+    if execution is not None:
+        plan["execution"] = _section(execution, _EXECUTION_KEYS, "execution")
+    plan["reported"] = _section(reported, _REPORTED_KEYS, "reported")
+    return plan
