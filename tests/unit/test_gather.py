@@ -1,9 +1,10 @@
-"""gather on synthetic multirun folders: shards merged, a missing sub-run named, medians over seeds."""
+"""gather on synthetic multirun folders (shards, a missing sub-run, medians over seeds); compare rows."""
 
 from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import numpy as np
@@ -202,3 +203,94 @@ def test_bad_input_names_the_parameter(tmp_path: Path):
         gather(tmp_path / "empty", tmp_path / "out")
     with pytest.raises(ValueError, match="key=value"):
         parse_overrides(["seed"])
+
+
+# ------------------------------------------------------------------ the compare rows that gather reads
+
+
+class _Raising:
+    def search(self, problem, solver, *, rng):
+        raise RuntimeError("solver backend missing")
+
+
+class _NoPlan:
+    def search(self, problem, solver, *, rng):
+        from contactplan.problems.base import SearchResult
+
+        return SearchResult("no_plan", None, None, n_checks=4, n_iterations=9, time_s=1.5)
+
+
+def _compare_cfg(**job):
+    from omegaconf import OmegaConf
+
+    return OmegaConf.create({"seed": 0, "trials": 2, "job": {"time_limit_s": None, **job}})
+
+
+@pytest.mark.parametrize("searcher, status", [(_Raising(), "error"), (_NoPlan(), "no_plan")])
+def test_a_failing_method_is_a_failed_row_with_its_time_not_a_crash(tmp_path: Path, searcher, status):
+    from contactplan.jobs.compare import Method, run_trial, summarise_methods
+    from contactplan.jobs.manipulation import Components
+    from contactplan.problems.cube.problem import CubeProblem
+
+    comp = Components(CubeProblem(), searcher, solver=None, planner="x+y")
+    method = Method("m", "M", 0, None, force_tol=5e-3, torque_tol=5e-4)
+    row = run_trial(method, comp, _compare_cfg(), 0, ["S"], 1, tmp_path)
+    assert row["status"] == status and row["success"] is False and row["valid"] is False
+    assert row["group"] == "S" and row["trial"] == 1 and row["method"] == "m" and row["plan_file"] == ""
+    assert ("RuntimeError: solver backend missing" in row["error"]) == (status == "error")
+    assert row["time_s"] >= 0 and (status == "error" or row["time_s"] == 1.5)
+    assert not (tmp_path / "plans").exists()
+    (s,) = summarise_methods([row])
+    assert s["success_rate"] == 0.0 and s["time_worst_s"] == row["time_s"] and np.isnan(s["force_err_mean_N"])
+
+
+def test_the_same_trial_draws_the_same_task_for_every_method(tmp_path: Path):
+    from contactplan.jobs.compare import Method, run_trial
+    from contactplan.jobs.manipulation import Components
+    from contactplan.problems.cube.problem import CubeProblem
+
+    seen = []
+
+    class Recording(_NoPlan):
+        def search(self, problem, solver, *, rng):
+            seen.append((problem.trajectory.key_poses.copy(), rng.random()))
+            return super().search(problem, solver, rng=rng)
+
+    comp = Components(CubeProblem(), Recording(), solver=None, planner="x+y")
+    for key in ("a", "b"):
+        run_trial(Method(key, key, 0, None, 5e-3, 5e-4), comp, _compare_cfg(), 0, ["SC"], 1, tmp_path)
+    run_trial(Method("a", "a", 0, None, 5e-3, 5e-4), comp, _compare_cfg(), 0, ["SC"], 0, tmp_path)
+    assert np.array_equal(seen[0][0], seen[1][0]) and seen[0][1] == seen[1][1]
+    assert not np.array_equal(seen[0][0], seen[2][0])
+
+
+@pytest.mark.parametrize(
+    "methods, key",
+    [
+        ({}, "job.methods"),
+        ({"a b": {"searcher": {"name": "mcts"}, "solver": {"name": "object_admm"}}}, "job.methods.a b"),
+        ({"a": {"searcher": {"name": "mcts"}}}, "job.methods.a.solver"),
+        ({"a": {"searcher": {"name": "mcts"}, "solver": {"name": "x"}, "budget": 3}}, "job.methods.a.budget"),
+        (
+            {"a": {"searcher": {"name": "mcts"}, "solver": {"name": "x"}, "force_tol": 0}},
+            "job.methods.a.force_tol",
+        ),
+    ],
+)
+def test_bad_methods_name_the_key(methods, key):
+    from contactplan.jobs.compare import parse_methods
+
+    with pytest.raises(ValueError, match=re.escape(key)):
+        parse_methods(methods, force_tol=5e-3, torque_tol=5e-4)
+
+
+@pytest.mark.parametrize(
+    "shard, n_shards, key",
+    [(2, 2, "job.shard"), (-1, 2, "job.shard"), (0, 0, "job.n_shards"), (0, 1.5, "job.n_shards")],
+)
+def test_bad_shards_name_the_key(shard, n_shards, key):
+    from contactplan.jobs.compare import check_shard
+
+    with pytest.raises(ValueError, match=key):
+        check_shard(shard, n_shards)
+    assert check_shard(1, 3) == (1, 3)
