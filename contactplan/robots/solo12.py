@@ -139,6 +139,7 @@ class Solo12:
         foot_frame_ids: the 4 pinocchio frame ids of ``FOOT_LINKS``.
         joint_names: the 12 actuated joints in pinocchio order.
         q_standing: (19,) the SRDF standing configuration (base at the SRDF height).
+        last_ik_error: (4,) foot errors of the last ``inverse_kinematics`` call, m.
     """
 
     FEET = FEET
@@ -206,9 +207,11 @@ class Solo12:
             if name in self.joint_names:
                 self.q_standing[7 + self.joint_names.index(name)] = value
         self._last_ik = self.q_standing[7:].copy()  # warm start of inverse_kinematics
+        self.last_ik_error = np.zeros(4)  # (4,) m, foot errors of the last inverse_kinematics call
         self._pin = pin
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._ez = np.array([0.0, 0.0, 1.0])
+        self._ik_eye = self.ik_damping * np.eye(3)[None]
 
     # ------------------------------------------------------------------ helpers
     def new_data(self) -> Any:
@@ -289,8 +292,13 @@ class Solo12:
         )
 
     def inverse_kinematics(
-        self, base_pose: np.ndarray, feet: np.ndarray, *, q0: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray]:
+        self,
+        base_pose: np.ndarray,
+        feet: np.ndarray,
+        *,
+        q0: np.ndarray | None = None,
+        return_error: bool = False,
+    ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Joint angles that put each foot contact point at its target for a given base pose.
 
         Per-leg damped Newton (Levenberg-Marquardt) on the four independent 3x3 leg problems at once,
@@ -303,10 +311,13 @@ class Solo12:
             base_pose: (7,) [x, y, z, qx, qy, qz, qw] of the base in the world (m; unit quaternion).
             feet: (4, 3) target contact points in the world frame, m.
             q0: optional (12,) starting joint angles, rad.
+            return_error: also return the error report.
 
         Returns:
-            joints (12,) rad, and the remaining distance (4,) m of each foot contact point to its target
-            (above ``ik_tolerance`` means out of reach).
+            joints (12,) rad; with ``return_error`` a tuple (joints, error) where error (4,) is the remaining
+            distance (m) of each foot contact point to its target (above ``ik_tolerance``: out of reach).
+            The error of the last call is also kept in ``last_ik_error``, and ``data`` holds the forward
+            kinematics and joint Jacobians (``computeJointJacobians``) of the returned configuration.
         """
         pin = self._pin
         pose = np.asarray(base_pose, dtype=float)
@@ -326,31 +337,38 @@ class Solo12:
                 raise ValueError(f"q0 must be finite (12,) joint angles (rad), got shape {start.shape}")
             q[7:] = start
         targets = targets + self.foot_radius * self._ez
-        data, model = self.data, self.model
-        eye = np.eye(3)[None]
-        err = np.full(4, np.inf)
-        for _ in range(self.ik_max_iters):
+        data, model, lwa, frames = self.data, self.model, self._lwa, self.foot_frame_ids
+        tol2 = self.ik_tolerance**2
+        for it in range(self.ik_max_iters + 1):
             pin.computeJointJacobians(model, data, q)
             pin.updateFramePlacements(model, data)
-            e = targets - self._feet_centres(data)
-            err = np.linalg.norm(e, axis=1)
-            if err.max() <= self.ik_tolerance:
+            e = targets - np.array([data.oMf[fid].translation for fid in frames])
+            err2 = np.einsum("ij,ij->i", e, e)
+            if err2.max() <= tol2 or it == self.ik_max_iters:
                 break
             jac = np.array(
                 [
-                    pin.getFrameJacobian(model, data, fid, self._lwa)[:3, 6 + 3 * k : 9 + 3 * k]
-                    for k, fid in enumerate(self.foot_frame_ids)
+                    pin.getFrameJacobian(model, data, fid, lwa)[:3, 6 + 3 * k : 9 + 3 * k]
+                    for k, fid in enumerate(frames)
                 ]
             )  # (4, 3, 3): each foot against its own leg's joints
             jt = np.swapaxes(jac, 1, 2)
-            dq = np.linalg.solve(jt @ jac + self.ik_damping * eye, (jt @ e[:, :, None]))[..., 0]
-            dq *= np.minimum(1.0, _IK_MAX_STEP_RAD / np.maximum(np.abs(dq).max(axis=1, keepdims=True), 1e-12))
-            q[7:] += dq.reshape(12)
-        else:
-            pin.framesForwardKinematics(model, data, q)
-            err = np.linalg.norm(targets - self._feet_centres(data), axis=1)
+            dq = np.linalg.solve(jt @ jac + self._ik_eye, jt @ e[:, :, None]).reshape(12)
+            largest = np.abs(dq).max()
+            if largest > _IK_MAX_STEP_RAD:
+                dq *= _IK_MAX_STEP_RAD / largest
+            q[7:] += dq
+        err = np.sqrt(err2)
         self._last_ik = q[7:].copy()
-        return q[7:].copy(), err
+        self.last_ik_error = err
+        return (q[7:].copy(), err) if return_error else q[7:].copy()
+
+    def set_ik_start(self, joints: np.ndarray) -> None:
+        """Set the (12,) joint angles (rad) from which the next ``inverse_kinematics`` call starts."""
+        joints = np.asarray(joints, dtype=float)
+        if joints.shape != (12,) or not np.all(np.isfinite(joints)):
+            raise ValueError(f"joints must be finite (12,) joint angles (rad), got shape {joints.shape}")
+        self._last_ik = joints.copy()
 
     # ------------------------------------------------------------------ simulator support
     def simulation_urdf(self) -> str:
