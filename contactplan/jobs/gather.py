@@ -192,8 +192,8 @@ def _label(key: dict[str, str], keys: list[str]) -> str:
 def ablation_rows(units: list[Unit], runs: list[SubRun]) -> list[dict[str, Any]]:
     """Metrics grouped by the overrides other than the seed (and shard): median, min, max over seeds.
 
-    One row per configuration and metric, with the configuration's varying overrides as columns, the
-    seeds it ran, and the median, min and max of the metric over them (over the seeds that have it).
+    One row per metric and configuration (sorted by metric), with the configuration's varying overrides
+    as columns, the seeds it ran, and the median, min and max of the metric over the seeds that have it.
     """
     config_keys = varying_keys(runs, ignore=SHARD_KEYS + SEED_KEYS)
     groups: dict[tuple, list[Unit]] = {}
@@ -217,7 +217,8 @@ def ablation_rows(units: list[Unit], runs: list[SubRun]) -> list[dict[str, Any]]
                 max=float(values.max()),
             )
             out.append(row)
-    return out
+    # one metric's configurations side by side (a stable sort keeps the sweep's order among them)
+    return sorted(out, key=lambda r: r["metric"])
 
 
 def gather(sweep_dir: Path, out_dir: Path) -> dict[str, float]:
