@@ -67,9 +67,13 @@ def plot_terrain(
         for j, (foot, colour) in enumerate(zip(FEET, FOOT_COLOURS, strict=True)):
             xy = stones[plan[:, j], :2] + _FOOT_NUDGE[j] * r
             ax.plot(xy[:, 0], xy[:, 1], "-o", color=colour, ms=4, lw=1.5, label=foot, zorder=5)
-            for k, (x, y) in enumerate(xy):
+            stances: dict[int, list[str]] = {}  # one label per stone: "0,1" where the foot stays
+            for k, stone in enumerate(plan[:, j]):
+                stances.setdefault(int(stone), []).append(str(k))
+            for stone, ks in stances.items():
+                x, y = stones[stone, :2] + _FOOT_NUDGE[j] * r
                 ax.annotate(
-                    str(k), (x, y), textcoords="offset points", xytext=(3, 3), fontsize=7, color=colour
+                    ",".join(ks), (x, y), textcoords="offset points", xytext=(3, 3), fontsize=7, color=colour
                 )
     ax.set_aspect("equal")
     pad = 2 * r
