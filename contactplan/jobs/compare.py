@@ -48,10 +48,11 @@ TRIAL_COLUMNS = [
 ]
 
 # The numeric table (table.csv): the benchmark's summary columns with the method in front.
-TABLE_COLUMNS = ["task", "method", "label", *SUMMARY_COLUMNS[1:]]
+TABLE_COLUMNS = ["task", "method", "label", *SUMMARY_COLUMNS[1:], "force_tol", "torque_tol"]
 
 # The paper's layout (table.md): time over all trials, errors over the successful ones; the paper's error
-# columns are the residuals divided by the mass and the inertia (m/s², rad/s²), the N and N·m ones follow.
+# columns are the residuals divided by the mass and the inertia (m/s², rad/s²), the N and N·m ones follow;
+# the last column is the bound on a plan's mean residuals under which the method's plans count as valid.
 PAPER_COLUMNS = [
     "task",
     "method",
@@ -63,6 +64,7 @@ PAPER_COLUMNS = [
     "error worst [m/s², rad/s²]",
     "error mean [N, N·m]",
     "error worst [N, N·m]",
+    "plan bound [N, N·m]",
 ]
 
 METHOD_KEYS = {"searcher", "solver", "model", "label", "force_tol", "torque_tol"}
@@ -148,7 +150,8 @@ def summarise_methods(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     Args:
         rows: trial rows with ``method``, ``method_index``, ``label``, ``group``, ``group_index``,
             ``time_s``, ``success``, ``checks``, ``force_error``, ``torque_error`` (N, N·m), ``mass_kg``
-            and ``inertia_kgm2`` (the object's, to scale the errors as the paper's tables do).
+            and ``inertia_kgm2`` (the object's, to scale the errors as the paper's tables do), and the
+            method's plan bounds ``force_tol`` and ``torque_tol`` (N, N·m).
     """
     groups = sorted({(r["group_index"], r["group"]) for r in rows})
     methods = sorted({(r["method_index"], r["method"], r["label"]) for r in rows})
@@ -159,7 +162,12 @@ def summarise_methods(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             if not sel:
                 continue
             s = summarise(group, sel, float(sel[0]["mass_kg"]), float(sel[0]["inertia_kgm2"]))
-            s.update(method=method, label=label)
+            s.update(
+                method=method,
+                label=label,
+                force_tol=sel[0].get("force_tol", np.nan),
+                torque_tol=sel[0].get("torque_tol", np.nan),
+            )
             table.append(s)
     return table
 
@@ -205,6 +213,7 @@ def paper_rows(table: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 ),
                 "error mean [N, N·m]": _pair(s["force_err_mean_N"], s["torque_err_mean_Nm"], ".2e"),
                 "error worst [N, N·m]": _pair(s["force_err_worst_N"], s["torque_err_worst_Nm"], ".2e"),
+                "plan bound [N, N·m]": _pair(float(s["force_tol"]), float(s["torque_tol"]), ".3g"),
             }
         )
     return out

@@ -40,6 +40,8 @@ def _trial_rows(seed: int) -> list[dict]:
                         "seed": int(rng.integers(1 << 31)),
                         "mass_kg": MASS,
                         "inertia_kgm2": INERTIA,
+                        "force_tol": 5e-3,
+                        "torque_tol": 5e-4,
                         "status": status,
                         "success": ok,
                         "valid": ok,
