@@ -1,0 +1,146 @@
+"""MIQP baseline: McCormick envelopes, plans whose reported errors are the plan file's, fixed contacts, limits."""
+
+import importlib.util
+
+import numpy as np
+import pytest
+
+from contactplan.plan import check_manipulation_plan, manipulation_residuals
+from contactplan.problems.cube.modes import FREE
+from contactplan.problems.cube.problem import CubeProblem, plan_json
+from contactplan.searchers.direct import DirectSearch
+from contactplan.solvers.miqp import MIQP, mccormick_envelope
+from contactplan.solvers.object_admm import ObjectADMM
+
+FORCE_TOL, TORQUE_TOL = 0.005, 5e-4
+X_EDGES, Y_EDGES = np.linspace(-0.05, 0.05, 5), np.linspace(-10.0, 10.0, 3)
+
+
+def _static_task():
+    """An S primitive of zero length: the box rests for T = 10 steps (the ground alone can hold it)."""
+    problem = CubeProblem(primitives=["S"], primitive_ranges={"S": {"dy": [0.0, 0.0]}})
+    return problem.sample_task(np.random.default_rng(0), seed=0)
+
+
+def _slide_task():
+    return CubeProblem(primitives=["S"]).sample_task(np.random.default_rng(0), seed=0)
+
+
+def _plan_file(task, sol, status):
+    return plan_json(task, sol, planner="direct+miqp", solve_time_s=1.0, feasible=status == "found")
+
+
+def test_mccormick_envelope_contains_the_product_and_is_tight_at_cell_corners():
+    rng = np.random.default_rng(0)
+    x, y = rng.uniform(-0.05, 0.05, 500), rng.uniform(-10.0, 10.0, 500)
+    low, high = mccormick_envelope(x, y, X_EDGES, Y_EDGES)
+    assert np.all(low <= x * y + 1e-12) and np.all(x * y <= high + 1e-12)
+    cx, cy = np.meshgrid(X_EDGES, Y_EDGES)
+    low, high = mccormick_envelope(cx.ravel(), cy.ravel(), X_EDGES, Y_EDGES)
+    assert np.allclose(low, cx.ravel() * cy.ravel()) and np.allclose(high, cx.ravel() * cy.ravel())
+    # a relaxation, not the product: at a cell centre the envelope is dx·dy/2 wide
+    low, high = mccormick_envelope(np.array([0.0125]), np.array([5.0]), X_EDGES, Y_EDGES)
+    assert np.isclose(high[0] - low[0], 0.025 * 10.0 / 2)
+
+
+def test_plan_on_a_slide_reports_the_true_errors_of_its_plan_file_and_keeps_the_rules():
+    task = _slide_task()
+    solver = MIQP()  # first feasible solution, as in the paper
+    result = solver.plan(task)
+    assert result.evaluation is not None and result.state is not None
+    sol = result.evaluation.solution
+    assert sol.status == "solution"
+    # the MIQP enforced Euler on its relaxed torque ...
+    assert np.max(sol.relaxed_torque_residual) <= 1e-5
+    # ... but reports the true residuals of its f and r, the plan file's own
+    plan = _plan_file(task, sol, result.status)
+    ef, et = manipulation_residuals(plan)
+    assert np.allclose(ef, sol.force_residual, atol=1e-9) and np.allclose(et, sol.torque_residual, atol=1e-9)
+    assert plan["reported"]["force_error"] == pytest.approx(ef.mean(), abs=1e-9)
+    assert result.status == ("found" if sol.converged else "no_plan")
+    assert sol.converged == bool(ef.max() <= FORCE_TOL and et.max() <= TORQUE_TOL)
+    violations = check_manipulation_plan(plan, force_tol=FORCE_TOL, torque_tol=TORQUE_TOL)
+    assert all("[force residual]" in v or "[torque residual]" in v for v in violations), violations
+    # the chosen modes obey the search's transition rules (no robot: every surface is reachable)
+    state = ()
+    for mode in result.state:
+        assert mode in task.actions(state)
+        state = task.step(state, mode)
+    stats = result.stats
+    assert stats["n_binaries"] > 0 and stats["n_constraints"] > stats["n_variables"] > stats["n_binaries"]
+    assert result.time_s >= stats["build_s"] + stats["solve_s"] > 0
+
+
+def test_plan_finds_a_feasible_plan_that_passes_the_independent_check():
+    task = _static_task()
+    result = MIQP(first_feasible=False, time_limit_s=30.0).plan(task)
+    assert result.status == "found"
+    sol = result.evaluation.solution
+    assert sol.force_residual.max() <= FORCE_TOL and sol.torque_residual.max() <= TORQUE_TOL
+    plan = _plan_file(task, sol, result.status)
+    assert check_manipulation_plan(plan, force_tol=FORCE_TOL, torque_tol=TORQUE_TOL) == []
+    ef, et = manipulation_residuals(plan)
+    assert np.allclose(ef, sol.force_residual, atol=1e-9) and np.allclose(et, sol.torque_residual, atol=1e-9)
+
+
+def test_fixed_contacts_agree_with_the_admm():
+    task = _static_task()
+    admm, miqp = ObjectADMM(), MIQP(first_feasible=False)
+    free = task.step_surfaces(((FREE, FREE),) * task.n_segments)
+    assert admm.solve(task.dynamics, free).converged
+    sol = miqp.solve(task.dynamics, free)
+    assert sol.converged and np.array_equal(sol.surfaces, free)
+    # through the search interface, with the same verdict twice
+    ev = task.evaluate(((FREE, FREE),) * task.n_segments, miqp)
+    assert ev.feasible and ev.reward == 1.0
+    # a lift with no finger is impossible for both
+    lift = CubeProblem(primitives=["L"]).sample_task(np.random.default_rng(2))
+    none = lift.step_surfaces(((FREE, FREE),) * lift.n_segments)
+    assert not admm.solve(lift.dynamics, none).converged
+    sol = miqp.solve(lift.dynamics, none)
+    assert not sol.converged and sol.force_residual.max() > 1.0
+    ev = lift.evaluate(((FREE, FREE),) * lift.n_segments, miqp)
+    assert not ev.feasible and 0.0 <= ev.reward < 1.0
+
+
+def test_a_time_limit_too_short_is_no_plan_with_its_time():
+    task = _slide_task()
+    result = MIQP().plan(task, time_limit_s=0.01)
+    assert result.status == "no_plan" and result.evaluation is None and result.state is None
+    assert 0.0 < result.time_s < 5.0 and result.stats["build_s"] > 0
+    # a limit that the build fits in but the branch and bound does not
+    solver = MIQP()
+    sol = solver.solve_model(solver.build(task), time_limit_s=0.05)
+    assert sol.status == "time_limit" and not sol.converged and sol.stats["solve_s"] < 2.0
+
+
+def test_direct_search_hands_the_task_to_the_solver():
+    task = _slide_task()
+    direct = DirectSearch(time_limit_s=0.01)
+    result = direct.search(task, MIQP(), rng=np.random.default_rng(0))
+    assert result.status == "no_plan" and result.time_s > 0
+    with pytest.raises(ValueError, match="searcher 'direct' needs a solver that plans contacts"):
+        direct.search(task, ObjectADMM(), rng=np.random.default_rng(0))
+    with pytest.raises(ValueError, match="model"):
+        DirectSearch(model=object())
+
+
+@pytest.mark.skipif(importlib.util.find_spec("gurobipy") is not None, reason="gurobipy is installed")
+def test_gurobi_backend_without_gurobipy_is_a_clear_error():
+    with pytest.raises(ValueError, match="gurobipy"):
+        MIQP(backend="gurobi")
+
+
+@pytest.mark.parametrize(
+    "kwargs, key",
+    [
+        ({"backend": "highs"}, "solver.backend"),
+        ({"big_m": 0.0}, "solver.big_m"),
+        ({"location_intervals": 0}, "solver.location_intervals"),
+        ({"cone_sides": 2}, "solver.cone_sides"),
+        ({"time_limit_s": -1.0}, "solver.time_limit_s"),
+    ],
+)
+def test_bad_values_are_refused_naming_the_key(kwargs, key):
+    with pytest.raises(ValueError, match=key):
+        MIQP(**kwargs)
