@@ -1,4 +1,4 @@
-"""MIQP baseline: McCormick envelopes, plans whose reported errors are the plan file's, fixed contacts, limits."""
+"""MIQP baseline: McCormick envelopes, true errors of its plan files, fixed contacts, time limits."""
 
 import importlib.util
 
