@@ -1,0 +1,40 @@
+# @package _global_
+# Paper Table 1: single primitives S, L, R, SC, P with T = 10 (d = 1); MIQP against MCTS^U on the same tasks.
+#   python -m contactplan +experiment=table1                      (10 trials; the paper ran 50: trials=50)
+#   OMP_NUM_THREADS=1 python -m contactplan --multirun +experiment=table1 hydra/launcher=joblib \
+#     hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2        (--multirun before the overrides)
+#   python -m contactplan job=gather job.sweep_dir=<that multirun folder>
+# A trained "learned MCTS" row is added by config once a model exists (there is none yet): a method with
+#   /searcher@job.methods.mcts.searcher: mcts, /solver@job.methods.mcts.solver: object_admm and a model: node.
+defaults:
+  - /searcher@job.methods.miqp.searcher: direct
+  - /solver@job.methods.miqp.solver: miqp
+  - /searcher@job.methods.mcts_u.searcher: mcts
+  - /solver@job.methods.mcts_u.solver: object_admm
+  - override /job: compare
+name: table1
+trials: 10
+problem:
+  contact_duration: 1
+job:
+  tasks: [[S], [L], [R], [SC], [P]]
+  methods:
+    miqp:
+      label: MIQP
+      # The paper counts a solution of the MIQP as a success and reports its true residuals, which are
+      # large (its Newton equation is a penalty, its torque a McCormick relaxation); so here: no bound on
+      # the residuals of the MIQP's plans, in the solver's verdict and in the plan check (every other rule
+      # of the plan format still holds). Delete the four *_tol lines to hold it to the MCTS's bounds.
+      force_tol: 1000.0      # N
+      torque_tol: 1000.0     # N·m
+      searcher:
+        time_limit_s: 60.0   # the limit that applies: direct hands it to the MIQP's plan()
+      solver:
+        time_limit_s: 60.0
+        force_tol: 1000.0    # N, worst step
+        torque_tol: 1000.0   # N·m, worst step
+    mcts_u:
+      label: MCTS^U
+      searcher:
+        budget: 100
+        time_limit_s: 60.0
