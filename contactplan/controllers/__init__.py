@@ -1,0 +1,1 @@
+"""Controllers of the robots: gaits, whole-body control of Solo12."""
