@@ -179,17 +179,27 @@ class SteppingStonesTask:
         for j in range(4):
             d = (xy[self._ids] - cur[j]) / self._foot_axes
             per_foot.append(self._ids[(d**2).sum(axis=1) <= 1.0 + _ELLIPSE_SLACK])
-        grids = np.meshgrid(*per_foot, indexing="ij")
-        combos = np.stack([g.reshape(-1) for g in grids], axis=1)  # (M, 4)
-        pos = xy[combos]  # (M, 4, 2)
-        move = (pos.mean(axis=1) - cur.mean(axis=0)) / self._centre_axes
-        keep = (move**2).sum(axis=1) <= 1.0 + _ELLIPSE_SLACK
-        srt = np.sort(combos, axis=1)
-        keep &= np.all(srt[:, 1:] != srt[:, :-1], axis=1)
-        keep &= np.any(combos != np.array(stance), axis=1)
-        combos, pos = combos[keep], pos[keep]
-        combos = combos[~legs_cross(pos)]
+        # Centre move and distinct stones on the (n_FL, n_FR, n_HL, n_HR) grid of combinations (broadcast).
+        shape = [len(c) for c in per_foot]
+        move = np.zeros((*shape, 2))
+        for j, ids in enumerate(per_foot):
+            axes = [1, 1, 1, 1]
+            axes[j] = len(ids)
+            move = move + (xy[ids] / 4).reshape(*axes, 2)
+        move = (move - cur.mean(axis=0)) / self._centre_axes
+        keep = (move**2).sum(axis=-1) <= 1.0 + _ELLIPSE_SLACK
+        grid_ids = [
+            ids.reshape([len(ids) if k == j else 1 for k in range(4)]) for j, ids in enumerate(per_foot)
+        ]
+        for a, b in ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)):
+            keep &= grid_ids[a] != grid_ids[b]
+        idx = np.nonzero(keep)
+        combos = np.stack([per_foot[j][idx[j]] for j in range(4)], axis=1)  # (M, 4)
+        stay = np.all(combos == np.array(stance), axis=1)
+        combos = combos[~stay]
+        combos = combos[~legs_cross(xy[combos])]
         if combos.shape[0]:
+            # Goal distance: the mean over feet of |stone - goal stone| (3-D).
             dist = np.linalg.norm(self._xyz[combos] - self._goal_xyz[None], axis=2).mean(axis=1)
             order = np.argsort(dist, kind="stable")
             n_keep = max(1, math.ceil(combos.shape[0] * self.keep_fraction - 1e-9))
