@@ -173,10 +173,11 @@ class JumpGait:
 
         Stance s has its CoM over the centre of its four contact points, com_height above their mean height.
         Flights are ballistic: xy at constant velocity and z a parabola under gravity, from the CoM at
-        take-off to the CoM at landing. In xy the CoM passes over each stance centre at mid-stance
-        (a piecewise-linear path through the centres), and in z it is at the nominal height at touch-down
-        and take-off; within a stance both follow the cubic Hermite curve that joins the landing and the
-        take-off position and velocity (the robot starts at rest and comes to rest in its last stance).
+        take-off to the CoM at landing. In xy the flights lie on the piecewise-linear path through the stance
+        centres at mid-stance, and in z the CoM is at the nominal height at touch-down and take-off; within a
+        stance both follow the cubic Hermite curve that joins the landing and the take-off position and
+        velocity (so at mid-stance the CoM is |Δv_xy|·T_stance/8 from the centre where the horizontal speed
+        changes). The robot starts at rest and comes to rest in its last stance.
         """
         footholds = self._check_footholds(footholds)
         t = np.atleast_1d(np.asarray(t, dtype=float))
