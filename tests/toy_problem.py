@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from contactplan.problems.base import Evaluation
+import time
+
+from contactplan.problems.base import Evaluation, SearchResult
 
 Bits = tuple[int, ...]
 
@@ -47,3 +49,34 @@ class ToyBits:
         assert self.is_terminal(state), f"evaluate() called on a non-terminal state {state}"
         self.checks.append(state)
         return Evaluation(reward=2.0 * self._matches(state) / self.n - 1.0, feasible=state == self.target)
+
+
+class ToyPlanner:
+    """A solver that plans contacts itself (like the MIQP): enumerates ToyBits sequences in order.
+
+    Searchers that leave the discrete choice to the solver (``direct``) call ``plan``; the others pass it to
+    ``problem.evaluate``, which ignores it.
+    """
+
+    def plan(self, problem: ToyBits, *, time_limit_s: float | None = None) -> SearchResult:
+        t0 = time.perf_counter()
+        frontier, best = [problem.root()], None
+        while frontier:
+            state = frontier.pop()
+            if problem.is_terminal(state):
+                ev = problem.evaluate(state, self)
+                if best is None or ev.reward > best[1].reward:
+                    best = (state, ev)
+                if ev.feasible:
+                    break
+                continue
+            frontier.extend(problem.step(state, a) for a in reversed(problem.actions(state)))
+        found = best is not None and best[1].feasible
+        return SearchResult(
+            status="found" if found else "no_plan",
+            state=best[0] if best else None,
+            evaluation=best[1] if best else None,
+            n_checks=len(set(problem.checks)),
+            n_iterations=max(len(problem.checks), 1),
+            time_s=time.perf_counter() - t0,
+        )

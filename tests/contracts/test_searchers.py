@@ -1,11 +1,14 @@
-"""Every registered searcher builds from its YAML and solves the toy problem without double checks."""
+"""Every registered searcher builds from its YAML and solves the toy problem without double checks.
+
+The solver given is a toy planner: tree searchers pass it to the problem (which ignores it), searchers
+that leave the discrete choice to the solver (``direct``) call its ``plan``."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 from component_options import component_yaml
-from toy_problem import ToyBits
+from toy_problem import ToyBits, ToyPlanner
 
 from contactplan import plugins
 from contactplan.problems.base import SearchResult
@@ -22,7 +25,7 @@ def build(name: str):
 @pytest.mark.parametrize("name", NAMES)
 def test_finds_the_only_feasible_sequence(name: str):
     problem = ToyBits(n=3, target=(1, 0, 1))
-    result = build(name).search(problem, None, rng=np.random.default_rng(0))
+    result = build(name).search(problem, ToyPlanner(), rng=np.random.default_rng(0))
     assert isinstance(result, SearchResult)
     assert result.status == "found"
     assert result.state == (1, 0, 1)
@@ -35,7 +38,7 @@ def test_finds_the_only_feasible_sequence(name: str):
 @pytest.mark.parametrize("name", NAMES)
 def test_no_feasible_sequence_is_a_result_not_a_crash(name: str):
     problem = ToyBits(n=3, target=None)
-    result = build(name).search(problem, None, rng=np.random.default_rng(1))
+    result = build(name).search(problem, ToyPlanner(), rng=np.random.default_rng(1))
     assert result.status == "no_plan"
     assert result.evaluation is None or not result.evaluation.feasible
     assert len(problem.checks) == len(set(problem.checks)) == result.n_checks <= 8
@@ -43,6 +46,6 @@ def test_no_feasible_sequence_is_a_result_not_a_crash(name: str):
 
 @pytest.mark.parametrize("name", NAMES)
 def test_same_seed_same_result(name: str):
-    a = build(name).search(ToyBits(n=4, target=(0, 1, 1, 0)), None, rng=np.random.default_rng(5))
-    b = build(name).search(ToyBits(n=4, target=(0, 1, 1, 0)), None, rng=np.random.default_rng(5))
+    a = build(name).search(ToyBits(n=4, target=(0, 1, 1, 0)), ToyPlanner(), rng=np.random.default_rng(5))
+    b = build(name).search(ToyBits(n=4, target=(0, 1, 1, 0)), ToyPlanner(), rng=np.random.default_rng(5))
     assert (a.status, a.state, a.n_checks, a.n_iterations) == (b.status, b.state, b.n_checks, b.n_iterations)
