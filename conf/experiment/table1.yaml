@@ -27,8 +27,6 @@ job:
       # of the plan format still holds). Delete the four *_tol lines to hold it to the MCTS's bounds.
       force_tol: 1000.0      # N
       torque_tol: 1000.0     # N·m
-      searcher:
-        time_limit_s: 60.0   # the limit that applies: direct hands it to the MIQP's plan()
       solver:
         time_limit_s: 60.0
         force_tol: 1000.0    # N, worst step

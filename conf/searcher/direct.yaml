@@ -1,3 +1,3 @@
 # No tree: the solver chooses the contacts itself (pair with solver=miqp).
 name: direct
-time_limit_s: 60.0     # s, model building and solving together
+time_limit_s: null     # s, model building and solving together; null: the solver's own time_limit_s
