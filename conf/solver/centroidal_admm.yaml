@@ -9,5 +9,5 @@ weight_momentum: [100.0, 100.0, 100.0]    # s^2/m^4, on L/m (reference: zero)
 terminal_factor: 10.0               # multiplier of the tracking weights on the last state
 weight_force: 0.01                  # s^4/m^2, regularisation of each mass-normalised foot force
 moment_scale: 0.25                  # m, lever arm that scales the momentum rows of the residual
-fista_iters: 50                     # FISTA iterations at most per F-step (knots with active friction limits)
-fista_tol: 1.0e-06                  # m/s^2, FISTA stops when no force moves more
+fista_iters: 10                     # FISTA iterations at most per F-step (knots with active friction limits)
+fista_tol: 0.001                    # m/s^2, FISTA stops when no mass-normalised force moves more

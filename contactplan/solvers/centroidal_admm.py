@@ -178,9 +178,22 @@ def project_cone_box(v: np.ndarray, mu: float, bounds: np.ndarray) -> np.ndarray
     """
     v = np.asarray(v, dtype=float)
     a, b, c = (float(x) for x in bounds)
-    sx, sy = np.sign(v[..., 0]), np.sign(v[..., 1])
-    x, y, z = np.abs(v[..., 0]), np.abs(v[..., 1]), v[..., 2]
-    t = np.hypot(x, y)
+    flat = v.reshape(-1, 3)
+    x, y, z = flat[:, 0], flat[:, 1], flat[:, 2]
+    t = np.sqrt(x * x + y * y)
+    outside = (t > mu * z) | (z > c) | (np.abs(x) > a) | (np.abs(y) > b)
+    if not outside.any():  # most forces of an iteration: nothing to do
+        return v.copy()
+    result = flat.copy()
+    rows = np.nonzero(outside)[0]
+    result[rows] = _project_outside(flat[rows], t[rows], mu, a, b, c)
+    return result.reshape(v.shape)
+
+
+def _project_outside(v: np.ndarray, t: np.ndarray, mu: float, a: float, b: float, c: float) -> np.ndarray:
+    """:func:`project_cone_box` of rows v (N, 3) outside the set, with t = ‖v_xy‖ (N,)."""
+    sx, sy = np.sign(v[:, 0]), np.sign(v[:, 1])
+    x, y, z = np.abs(v[:, 0]), np.abs(v[:, 1]), v[:, 2]
     # cone projection (closed form for the second-order cone of slope mu)
     inside = t <= mu * z
     z_edge = np.maximum(mu * t + z, 0.0) / (1.0 + mu * mu)
@@ -232,11 +245,7 @@ def project_cone_box(v: np.ndarray, mu: float, bounds: np.ndarray) -> np.ndarray
         zz = np.where(top, c, 0.5 * (lo + hi))
         px, py, _ = disc_box(mu * zz)
         ox[slow], oy[slow], oz[slow] = px, py, zz
-    out = np.empty_like(v)
-    out[..., 0] = sx * ox
-    out[..., 1] = sy * oy
-    out[..., 2] = oz
-    return out
+    return np.stack([sx * ox, sy * oy, oz], axis=1)
 
 
 def dynamics_residuals(
@@ -267,12 +276,20 @@ def dynamics_residuals(
     return np.stack([r_v, r_c, r_l], axis=1)
 
 
+def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """u × v over the last axis (3,), without np.cross's axis handling (a hot path)."""
+    ux, uy, uz = u[..., 0], u[..., 1], u[..., 2]
+    vx, vy, vz = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack([uy * vz - uz * vy, uz * vx - ux * vz, ux * vy - uy * vx], axis=-1)
+
+
 @dataclass
 class _Shape:
     """Set-ups shared by every problem of one (K, contact pattern): index maps and constant blocks."""
 
     K: int
     band_index: np.ndarray  # flat indices into the (18, 9K) upper band storage
+    band_take: np.ndarray  # which entries of the concatenated block values go there
     diag_index: tuple[np.ndarray, np.ndarray]  # dense (row, col) of the diagonal blocks
     off_index: tuple[np.ndarray, np.ndarray]  # dense (row, col) of the upper off-diagonal blocks
     stance_knots: np.ndarray  # (K,) bool, at least one foot in stance
@@ -333,8 +350,8 @@ class CentroidalADMM:
         terminal_factor: float = 10.0,
         weight_force: float = 1e-2,
         moment_scale: float = 0.25,
-        fista_iters: int = 50,
-        fista_tol: float = 1e-6,
+        fista_iters: int = 10,
+        fista_tol: float = 1e-3,
     ) -> None:
         for key, value in (
             ("rho", rho),
@@ -387,9 +404,11 @@ class CentroidalADMM:
         band_d = (u + d_rows - d_cols) * n + d_cols
         band_o = (u + o_rows - o_cols) * n + o_cols
         band_index = np.concatenate([np.where(upper, band_d, -1).ravel(), band_o.ravel()])
+        band_take = np.nonzero(band_index >= 0)[0]  # entries of [D.ravel(), U.ravel()] in the band
         shape = _Shape(
             K=K,
-            band_index=band_index,
+            band_index=band_index[band_take],
+            band_take=band_take,
             diag_index=(d_rows.ravel(), d_cols.ravel()),
             off_index=(o_rows.ravel(), o_cols.ravel()),
             stance_knots=contact.any(axis=1),
@@ -411,7 +430,7 @@ class CentroidalADMM:
         e[:, :3] = c[1:] - c[:-1] - dt * v[1:]
         e[:, 3:6] = v[1:] - v[:-1] - dt * Fc.sum(axis=1)
         e[:, 5] += dt * g
-        e[:, 6:] = lm[1:] - lm[:-1] - dt * np.cross(feet - c[:-1, None, :], Fc).sum(axis=1)
+        e[:, 6:] = lm[1:] - lm[:-1] - dt * _cross(feet - c[:-1, None, :], Fc).sum(axis=1)
         return e * W
 
     def _force_step(self, X, F_prev, P, cnt, feet, dt, g, W, bounds, mu, stats) -> np.ndarray:
@@ -473,7 +492,7 @@ class CentroidalADMM:
         feet = problem.feet
         Fc = F * cnt
         S = Fc.sum(axis=1)  # (K, 3)
-        tau = np.cross(feet, Fc).sum(axis=1)  # Σ r × F
+        tau = _cross(feet, Fc).sum(axis=1)  # Σ r × F
         # e_k = B x_{k+1} − A_k x_k − b_k
         B = np.eye(9)
         B[0:3, 3:6] = -dt * np.eye(3)
@@ -495,12 +514,13 @@ class CentroidalADMM:
         rhs[:-1] -= rho * np.einsum("kji,kj->ki", Ah[1:], ch[1:])
         n = 9 * K
         ab = np.zeros(18 * n)
-        vals = np.concatenate([D.reshape(-1), U.reshape(-1)])
-        keep = shape.band_index >= 0
-        ab[shape.band_index[keep]] = vals[keep]
-        from scipy.linalg import solveh_banded
+        ab[shape.band_index] = np.concatenate([D.reshape(-1), U.reshape(-1)])[shape.band_take]
+        from scipy.linalg.lapack import dpbsv
 
-        sol = solveh_banded(ab.reshape(18, n), rhs.reshape(-1), check_finite=False).reshape(K, 9)
+        _, sol, info = dpbsv(ab.reshape(18, n), rhs.reshape(-1), lower=0, overwrite_ab=1, overwrite_b=1)
+        if info != 0:  # not positive definite: only with non-finite inputs
+            sol = np.full(n, np.nan)
+        sol = sol.reshape(K, 9)
         com = sol[:, :3]
         if np.any(com < lo - 1e-12) or np.any(com > hi + 1e-12):
             H = np.zeros((n, n))
