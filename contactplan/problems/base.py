@@ -19,12 +19,15 @@ class Evaluation:
         feasible: the solver's verdict; only a feasible evaluation ends the search.
         solution: solver output (forces, locations, residuals, ...), problem-specific.
         time_s: wall time of the check.
+        checked: False when the problem decided without running the solver (e.g. a stepping-stone plan
+            that does not reach the goal); such evaluations do not count against a search's budget.
     """
 
     reward: float
     feasible: bool
     solution: Any = None
     time_s: float = 0.0
+    checked: bool = True
 
 
 class SearchProblem(Protocol):
@@ -58,7 +61,8 @@ class SearchResult:
         status: "found" (a feasible plan), or "no_plan" (budget, time limit or tree exhausted).
         state: the feasible terminal state, or the best one checked, or None.
         evaluation: the evaluation of ``state``.
-        n_checks: distinct complete plans checked by the solver (the budget unit).
+        n_checks: distinct complete plans checked by the solver (the budget unit; evaluations with
+            ``checked=False`` are not counted).
         n_iterations: search iterations (selection-expansion-rollout-backup).
         time_s: wall time of the search, checks included.
         stats: extra counters (tree size, time in checks, cache hits, ...).

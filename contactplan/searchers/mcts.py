@@ -79,18 +79,20 @@ class MCTS:
         t0 = time.perf_counter()
         cache: dict[Hashable, Evaluation] = {}
         stats = {"check_time_s": 0.0, "cache_hits": 0.0, "nodes": 1.0, "dead_ends": 0.0}
+        n_checks = 0  # evaluations that ran the solver (the budget unit)
         root = Node(problem.root())
         best: tuple[float, Hashable | None] = (-math.inf, None)
         found: Hashable | None = None
         it = 0
 
         def check(state: Hashable) -> float:
-            nonlocal best, found
+            nonlocal best, found, n_checks
             if state in cache:
                 stats["cache_hits"] += 1
                 return cache[state].reward
             ev = problem.evaluate(state, solver)
             cache[state] = ev
+            n_checks += ev.checked
             stats["check_time_s"] += ev.time_s
             if ev.reward > best[0]:
                 best = (ev.reward, state)
@@ -99,7 +101,7 @@ class MCTS:
             return ev.reward
 
         while it < self.max_iterations and not root.exhausted:
-            if len(cache) >= self.budget or found is not None:
+            if n_checks >= self.budget or found is not None:
                 break
             if time.perf_counter() - t0 > self.time_limit_s:
                 break
@@ -137,7 +139,7 @@ class MCTS:
             status=status,
             state=state,
             evaluation=cache.get(state) if state is not None else None,
-            n_checks=len(cache),
+            n_checks=n_checks,
             n_iterations=it,
             time_s=time.perf_counter() - t0,
             stats=stats,

@@ -74,3 +74,25 @@ def test_without_a_model_the_same_search_needs_more_checks():
         problem, None, rng=np.random.default_rng(0)
     )
     assert result.status == "found" and result.n_checks > 1
+
+
+class _UncheckedZeros(ToyBits):
+    """Sequences that start with 0 are decided without the solver (``checked=False``), like stepping-stone
+    plans that do not reach the goal."""
+
+    def evaluate(self, state, solver):
+        ev = super().evaluate(state, solver)
+        ev.checked = state[0] == 1
+        return ev
+
+
+def test_decisions_without_the_solver_do_not_use_the_budget():
+    unchecked_seen = 0
+    for seed in range(10):
+        problem = _UncheckedZeros(n=3, target=None)
+        result = MCTS(budget=1).search(problem, None, rng=np.random.default_rng(seed))
+        # The search goes on past unchecked decisions and stops at its first real check.
+        assert result.status == "no_plan" and result.n_checks == 1
+        assert problem.checks[-1][0] == 1 and all(s[0] == 0 for s in problem.checks[:-1])
+        unchecked_seen += len(problem.checks) - 1
+    assert unchecked_seen > 0, "no seed made an unchecked decision: the test shows nothing"

@@ -127,7 +127,7 @@ class SteppingStonesTask:
             RuntimeError: the task has no checker.
         """
         if not self.at_goal(state):
-            return Evaluation(reward=-self.reward_weight, feasible=False, solution=None, time_s=0.0)
+            return Evaluation(reward=-self.reward_weight, feasible=False, solution=None, time_s=0.0, checked=False)
         if self.checker is None:
             raise RuntimeError(
                 "problem.stepping_stones has no dynamic checker: build it with checker=... "

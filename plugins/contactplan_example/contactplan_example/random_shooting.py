@@ -62,11 +62,11 @@ class RandomShooting:
         checked: dict[State, Evaluation] = {}
         best_state: State | None = None
         best: Evaluation | None = None
-        draws = dead_ends = repeats = 0
+        draws = dead_ends = repeats = n_checks = 0
         check_time = 0.0
         stop = "max_draws"
         while draws < self.max_draws:
-            if len(checked) >= self.budget:
+            if n_checks >= self.budget:
                 stop = "budget"
                 break
             if time.perf_counter() - start >= self.time_limit_s:
@@ -84,6 +84,7 @@ class RandomShooting:
             evaluation = problem.evaluate(state, solver)
             check_time += time.perf_counter() - t
             checked[state] = evaluation
+            n_checks += evaluation.checked  # decisions made without the solver do not use the budget
             if best is None or (evaluation.feasible, evaluation.reward) > (best.feasible, best.reward):
                 best_state, best = state, evaluation
             if evaluation.feasible:
@@ -94,7 +95,7 @@ class RandomShooting:
             status="found" if found else "no_plan",
             state=best_state,
             evaluation=best,
-            n_checks=len(checked),
+            n_checks=n_checks,
             n_iterations=draws,
             time_s=time.perf_counter() - start,
             stats={
