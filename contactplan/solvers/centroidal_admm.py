@@ -302,13 +302,15 @@ class CentroidalADMM:
     Dynamics (world frame, x = [c, ċ, l = L/m]) for k = 0 .. K−1:
         ċ_{k+1} = ċ_k + dt(Σ_n cnt F_{k,n} − g ẑ),  c_{k+1} = c_k + dt ċ_{k+1},
         l_{k+1} = l_k + dt Σ_n cnt (r_{k,n} − c_k) × F_{k,n},
-    bilinear through c_k × F; linear in F for fixed X and in X for fixed F. The scaled residual is
-    ê_k = W e_k with W = diag(1/dt, 1/dt, 1/(dt·moment_scale)) on the (position, velocity, momentum) rows, so
-    that every row is a rate of the same order as an acceleration per unit mass (m/s, m/s², m/s²): ρ = 5e4
-    then weighs a 1 m/s² (≈ 0.3 N on Solo12) dynamics error like 5e4 (m/s²)² of force regularisation or
-    a 1 cm error on a CoM tracking weight of 1e4 / m²·... — it makes the dynamics dominate the cost by a few
-    orders of magnitude, so the iterations reach the 1e-3 violation in tens of steps while the cost pulls
-    the trajectory towards the reference.
+    bilinear through c_k × F; linear in F for fixed X and in X for fixed F.
+
+    Scaling of the residual: ê_k = W e_k with W = diag(1, 1, 1/moment_scale) on the (position, velocity,
+    momentum) rows, i.e. the residual in the units of the tolerance (m, m/s) with the momentum row
+    (m²/s) divided by a lever arm so that it reads in m/s too. ρ = 5e4 then prices a violation at the
+    tolerance (1e-3) at ρ/2·1e-6 = 0.025, the same order as a 5 mm CoM error at the default tracking weight
+    1e3/m² (0.0125): the dynamics dominate, yet the cost still shapes the trajectory. Measured on a K = 20
+    jump horizon: rows scaled by 1/dt (rates) exit after 1–2 iterations on a trajectory whose tracking cost is
+    1.5 times higher; rows scaled by 0.3 need 56–74 iterations (cost 0.6 times); these units take 4–8.
 
     Each iteration:
         F-step: min_F Σ ½ w_f ‖F‖² + ρ/2 ‖ê(X, F) + P‖² s.t. F_{k,n} ∈ cone(μ) ∩ box, F = 0 for swing feet;
@@ -517,7 +519,7 @@ class CentroidalADMM:
         ab[shape.band_index] = np.concatenate([D.reshape(-1), U.reshape(-1)])[shape.band_take]
         from scipy.linalg.lapack import dpbsv
 
-        _, sol, info = dpbsv(ab.reshape(18, n), rhs.reshape(-1), lower=0, overwrite_ab=1, overwrite_b=1)
+        _, sol, info = dpbsv(ab.reshape(18, n), rhs.reshape(-1), lower=0, overwrite_ab=1, overwrite_b=0)
         if info != 0:  # not positive definite: only with non-finite inputs
             sol = np.full(n, np.nan)
         sol = sol.reshape(K, 9)

@@ -289,3 +289,24 @@ def test_whole_plan_solution_in_the_schema_layout_passes_the_plan_checker():
     k = int(np.nonzero(problem.contact[:, 0])[0][2])
     broken["centroidal"]["forces"][k][0][2] += 5.0
     assert any("[centroidal dynamics]" in v for v in check_stepping_stones_plan(broken))
+
+
+def test_com_box_holds_where_the_reference_leaves_it():
+    K = 10
+    feet = np.broadcast_to(NOMINAL, (K, 4, 3)).copy()
+    x0 = np.zeros(9)
+    x0[2] = 0.27
+    x_ref = np.tile(x0, (K + 1, 1))
+    x_ref[:, 0] = np.linspace(0.0, 0.4, K + 1)  # leaves the box |c_x − centre_x| <= 0.3 at the end
+    x_ref[:, 2] = 0.27 + np.linspace(0.0, 0.1, K + 1)  # and its top c_z <= centre_z + 0.3
+    fields = dict(dt=0.05, mass=MASS, mu=0.8, x0=x0, contact=np.ones((K, 4), dtype=bool), feet=feet)
+    fields.update(x_ref=x_ref, force_max=JumpGait().force_max(MASS))
+    boxed = CentroidalProblem(**fields, com_box=0.3)
+    sol = CentroidalADMM().solve(boxed)
+    assert sol.converged and sol.stats["box_qps"] > 0
+    lo, hi = boxed.com_bounds()
+    assert np.all(sol.x[1:, :3] <= hi + 1e-9) and np.all(sol.x[1:, :3] >= lo - 1e-9)
+    assert residuals(sol.x, sol.forces, boxed.contact, feet, 0.05, MASS).max() < 1e-3
+    assert_friction(sol, boxed)
+    free = CentroidalADMM().solve(CentroidalProblem(**fields, com_box=1.0))
+    assert free.x[-1, 0] > 0.3 + 0.02 and free.stats["box_qps"] == 0  # the box above did bind
