@@ -292,7 +292,6 @@ class _Shape:
     band_take: np.ndarray  # which entries of the concatenated block values go there
     diag_index: tuple[np.ndarray, np.ndarray]  # dense (row, col) of the diagonal blocks
     off_index: tuple[np.ndarray, np.ndarray]  # dense (row, col) of the upper off-diagonal blocks
-    stance_knots: np.ndarray  # (K,) bool, at least one foot in stance
 
 
 @SOLVERS.register("centroidal_admm")
@@ -413,7 +412,6 @@ class CentroidalADMM:
             band_take=band_take,
             diag_index=(d_rows.ravel(), d_cols.ravel()),
             off_index=(o_rows.ravel(), o_cols.ravel()),
-            stance_knots=contact.any(axis=1),
         )
         if len(self._shapes) > 64:  # MPC horizons cycle through few patterns; bound the cache anyway
             self._shapes.clear()
@@ -422,6 +420,7 @@ class CentroidalADMM:
 
     # ------------------------------------------------------------------ blocks
     def _weights(self, dt: float) -> np.ndarray:
+        """(9,) residual row scales W (see the class docstring); the same for every dt."""
         return np.concatenate([np.ones(6), np.full(3, 1.0 / self.moment_scale)])
 
     def _scaled_residual(self, X, F, cnt, feet, dt, g, W) -> np.ndarray:
@@ -563,6 +562,11 @@ class CentroidalADMM:
         self, problem: CentroidalProblem, *, warm_start: CentroidalSolution | None = None
     ) -> CentroidalSolution:
         """Solve ``problem``; ``warm_start`` (same K, shifted by the caller) seeds states, forces and dual.
+
+        Without a warm start the states start from ``x_ref`` (with x0), the forces share gravity among the
+        stance feet and the dual is zero. For an MPC, pass ``previous.shifted(n, x_tail=problem.x_ref[-n:])``.
+        The X-step matrix depends on the forces (through c × F), so it is refactored at every iteration;
+        what is reused across calls of one (K, contact pattern) are its band index maps.
 
         Raises:
             ValueError: ``warm_start`` has a different number of knots.
