@@ -14,6 +14,7 @@ ENTRY_POINT_GROUP = "contactplan.plugins"
 BUILTIN_MODULES: list[str] = [
     "contactplan.loggers",
     "contactplan.problems.cube.problem",
+    "contactplan.problems.stepping_stones.problem",
     "contactplan.robots.fingers",
     "contactplan.robots.solo12",
     "contactplan.simulators.pybullet_sim",
@@ -22,9 +23,12 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.searchers.direct",
     "contactplan.solvers.object_admm",
     "contactplan.solvers.miqp",
+    "contactplan.solvers.centroidal_admm",
+    "contactplan.controllers.checks",
     "contactplan.jobs.plan",
     "contactplan.jobs.benchmark",
     "contactplan.jobs.sequence_stats",
+    "contactplan.jobs.stepping_stones",
     "contactplan.jobs.compare",
     "contactplan.jobs.gather",
 ]

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from component_options import component_yaml
+from component_options import build_problem, component_yaml
 
 from contactplan import plugins
 from contactplan.problems.base import Evaluation
@@ -25,7 +25,7 @@ def _random_terminal(task, rng):
 
 @pytest.mark.parametrize("name", PROBLEMS.names())
 def test_problem_draws_tasks_that_follow_the_protocol(name: str):
-    problem = PROBLEMS.build(component_yaml("problem", name))
+    problem = build_problem(name)
     rng = np.random.default_rng(0)
     task = problem.sample_task(rng)
     root = task.root()
@@ -42,7 +42,7 @@ def test_solver_checks_sequences_of_its_problems(name: str):
     solver = SOLVERS.build(component_yaml("solver", name))
     assert getattr(solver, "problems", ()), f"solver '{name}' declares no problems it solves"
     for problem_name in solver.problems:
-        problem = PROBLEMS.build(component_yaml("problem", problem_name))
+        problem = build_problem(problem_name)
         rng = np.random.default_rng(3)
         task = problem.sample_task(rng)
         for _ in range(5):

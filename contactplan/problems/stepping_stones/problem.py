@@ -7,7 +7,7 @@ import os
 import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
@@ -127,7 +127,9 @@ class SteppingStonesTask:
             RuntimeError: the task has no checker.
         """
         if not self.at_goal(state):
-            return Evaluation(reward=-self.reward_weight, feasible=False, solution=None, time_s=0.0, checked=False)
+            return Evaluation(
+                reward=-self.reward_weight, feasible=False, solution=None, time_s=0.0, checked=False
+            )
         if self.checker is None:
             raise RuntimeError(
                 "problem.stepping_stones has no dynamic checker: build it with checker=... "
@@ -254,6 +256,9 @@ class SteppingStonesProblem:
             ``feasible``, ``score`` and ``time_s`` (runtime dependency).
         robot: the robot model (runtime dependency, kept for the checker; unused by the search).
     """
+
+    # What a run without a full config builds for it (contract tests): the offline centroidal check.
+    runtime_dependencies: ClassVar[dict[str, str]] = {"checker": "centroidal"}
 
     def __init__(
         self,

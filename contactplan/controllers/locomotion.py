@@ -1,0 +1,296 @@
+"""Closed-loop execution of a stepping-stone plan in physics: jump-gait MPC, centroidal ADMM, whole body."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from contactplan.controllers.gait import JumpGait
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class ExecutionResult:
+    """The physics run of one contact plan.
+
+    Attributes:
+        success: the test of SPEC.md passed (the feet stood on the goal stones for ``success_checks``
+            consecutive checks, no non-foot contact, no foot below a third of the stone height).
+        reason: "success", or why the run stopped: "non-foot contact", "foot below stones", "fell",
+            "timeout", "controller".
+        feasible: same as ``success`` (the verdict the search reads).
+        score: fraction of the plan's stances on which the robot stood as planned, in [0, 1].
+        duration_s: simulated time, s.
+        base: (N, 8) base samples [t, x, y, z, qx, qy, qz, qw] at 50 Hz, world frame.
+        final_feet_stones: stone id under each foot (FL, FR, HL, HR) at the end, None where none.
+        stances_reached: number of leading stances of the plan the robot stood on.
+        peak_torque: largest |τ| commanded, N·m (after the robot's limit is applied).
+        time_s: wall time of the run.
+        stats: time split (sim_s, mpc_s, wbc_s), replans, share of converged MPC solves, ADMM iterations.
+        frames: RGB frames (H, W, 3) uint8 from the simulator's offscreen renderer, when asked for.
+    """
+
+    success: bool
+    reason: str
+    score: float
+    duration_s: float
+    base: np.ndarray
+    final_feet_stones: list[int | None]
+    stances_reached: int
+    peak_torque: float
+    time_s: float
+    stats: dict[str, float] = field(default_factory=dict)
+    frames: list[np.ndarray] = field(default_factory=list)
+
+    @property
+    def feasible(self) -> bool:
+        return self.success
+
+
+class JumpMPCExecutor:
+    """Executes a jump plan with MPC replanning on the centroidal ADMM and whole-body control.
+
+    Every ``replan_period`` the centroidal problem of the next ``gait.horizon_stances`` stances is solved
+    from the measured centroidal state (CoM, CoM velocity, angular momentum / m, world frame); between
+    replans the whole-body controller tracks the plan's CoM and the gait's foot trajectories with the
+    planned contact forces as feed-forward, at the simulator's rate (1 kHz).
+
+    Args:
+        robot: the Solo12 model (``contactplan.robots.solo12``).
+        simulator: a ``contactplan.simulators`` backend.
+        controller: the whole-body controller (``contactplan.controllers.whole_body``).
+        gait: the jump gait (timing, heights, force bounds).
+        replan_period: s between MPC solves (a multiple of the simulator step).
+        success_checks: consecutive checks on the goal stones that make a success.
+        check_period: s between two checks of the success test.
+        stone_margin: m, a foot stands on a stone when its contact point is within radius + margin (xy)
+            and 2 cm (z) of the stone top.
+        min_base_height: m above the lowest stone top under which the robot has fallen.
+        extra_time: s allowed after the last landing beyond the success checks before "timeout".
+        leg_drop: m, the largest height of the CoM above a swing foot's target (the legs' comfortable reach).
+    """
+
+    def __init__(
+        self,
+        *,
+        robot: Any,
+        simulator: Any,
+        controller: Any,
+        gait: JumpGait,
+        replan_period: float = 0.05,
+        success_checks: int = 15,
+        check_period: float = 0.025,
+        stone_margin: float = 0.01,
+        min_base_height: float = 0.08,
+        extra_time: float = 0.5,
+        leg_drop: float = 0.22,
+    ) -> None:
+        dt = simulator.dt
+        for key, value in (("replan_period", replan_period), ("check_period", check_period)):
+            ratio = value / dt
+            if value <= 0 or abs(ratio - round(ratio)) > 1e-6:
+                raise ValueError(
+                    f"checker.{key} must be a positive multiple of the simulator step {dt}, got {value}"
+                )
+        if success_checks < 1:
+            raise ValueError(f"checker.success_checks must be >= 1, got {success_checks}")
+        self.robot, self.simulator, self.controller, self.gait = robot, simulator, controller, gait
+        self.replan_steps = round(replan_period / dt)
+        self.check_steps = round(check_period / dt)
+        self.success_checks = success_checks
+        self.stone_margin, self.min_base_height, self.extra_time = stone_margin, min_base_height, extra_time
+        self.leg_drop = leg_drop
+        self._loaded_terrain: Any = None
+
+    def run(
+        self, terrain: Any, jumps: list[tuple[int, int, int, int]], solver: Any, *, frame_every_s: float = 0.0
+    ) -> ExecutionResult:
+        """Execute ``jumps`` (stone ids per stance, FL FR HL HR; first start, last goal) on ``terrain``."""
+        import pinocchio as pin
+
+        wall0 = time.perf_counter()
+        robot, sim, gait = self.robot, self.simulator, self.gait
+        if self._loaded_terrain is not terrain:
+            sim.load(
+                robot,
+                stones=terrain.stones,
+                heights=terrain.heights,
+                radius=terrain.radius,
+                removed=terrain.removed,
+            )
+            self._loaded_terrain = terrain
+        footholds = terrain.stones[np.asarray(jumps, dtype=int)]  # (S, 4, 3) contact points on stone tops
+        goal = tuple(int(s) for s in jumps[-1])
+        q, v = self._initial_state(footholds[0])
+        sim.reset(q, v)
+        self.controller.reset(q)
+        dt = sim.dt
+        n_steps = int(
+            np.ceil(
+                (gait.duration(len(jumps)) + self.success_checks * self.check_steps * dt + self.extra_time)
+                / dt
+            )
+        )
+        frame_steps = round(frame_every_s / dt) if frame_every_s > 0 else 0
+        model, data = robot.model, robot.model.createData()
+        mass = robot.mass
+        low_z = float(np.min(terrain.heights)) / 3.0
+        floor_z = float(np.min(footholds[..., 2]))
+
+        plan = None
+        plan_t0 = 0.0
+        samples: list[list[float]] = []
+        frames: list[np.ndarray] = []
+        on_goal = 0
+        reached = np.zeros(len(jumps), dtype=bool)
+        peak = 0.0
+        reason = "timeout"
+        success = False
+        t_sim = t_mpc = t_wbc = 0.0
+        solves = converged = 0
+        iters: list[int] = []
+        stones_now: list[int | None] = [None] * 4
+        step = 0
+        for step in range(n_steps):
+            t = step * dt
+            q, v = sim.state()
+            if step % self.replan_steps == 0:
+                t0 = time.perf_counter()
+                hg = pin.computeCentroidalMomentum(model, data, q, v)
+                x0 = np.concatenate([data.com[0], data.vcom[0], np.asarray(hg.angular) / mass])
+                problem = gait.centroidal_problem(footholds, t0=t, x0=x0, mass=mass)
+                warm = None
+                if plan is not None:
+                    n = round(self.replan_steps * dt / gait.knot_dt)
+                    warm = plan.shifted(n, x_tail=problem.x_ref[-n:]) if n else plan
+                plan = solver.solve(problem, warm_start=warm)
+                plan_t0 = t
+                solves += 1
+                converged += bool(plan.converged)
+                iters.append(int(plan.iterations))
+                t_mpc += time.perf_counter() - t0
+            t0 = time.perf_counter()
+            com, vcom, forces = _plan_reference(plan, t - plan_t0, gait.knot_dt)
+            feet, feet_vel, feet_acc, contact = gait.foot_targets(footholds, t)
+            # In flight the CoM rises g·t_f²/8 (11 cm for 0.3 s) above lift-off: a swing curve fixed in the
+            # world would ask the legs to stretch beyond their reach. Swing feet stay within leg_drop below
+            # the CoM, and come down to the stone as the CoM does before touch-down.
+            low = com[2] - self.leg_drop
+            lifted = ~contact & (feet[:, 2] < low)
+            feet[lifted, 2] = low
+            feet_vel[lifted, 2] = vcom[2]
+            feet_acc[lifted, 2] = 0.0
+            tau = self.controller.torques(
+                q,
+                v,
+                com=com,
+                com_velocity=vcom,
+                feet=feet,
+                feet_velocity=feet_vel,
+                feet_acceleration=feet_acc,
+                contact=contact,
+                forces=forces,
+            )
+            t_wbc += time.perf_counter() - t0
+            if not np.all(np.isfinite(tau)):
+                reason = "controller"
+                break
+            tau = np.clip(tau, -robot.torque_limit, robot.torque_limit)
+            peak = max(peak, float(np.max(np.abs(tau))))
+            t0 = time.perf_counter()
+            sim.step(tau)
+            t_sim += time.perf_counter() - t0
+            if step % 20 == 0:
+                samples.append([t, *q[:7]])
+            if frame_steps and step % frame_steps == 0:
+                frame = sim.render(width=320, height=240, target=q[:3], distance=0.9, yaw=45.0, pitch=-35.0)
+                if frame is not None:
+                    frames.append(frame)
+            if step % self.check_steps:
+                continue
+            # The success test of SPEC.md, every check_period.
+            pin.framesForwardKinematics(model, data, q)
+            feet_now = robot.foot_positions(q)
+            if any(c.foot is None for c in sim.contacts()):
+                reason = "non-foot contact"
+                break
+            if np.any(feet_now[:, 2] < low_z):
+                reason = "foot below stones"
+                break
+            if q[2] < floor_z + self.min_base_height:
+                reason = "fell"
+                break
+            stones_now = self._stones_under(terrain, feet_now)
+            stance, in_stance, _ = gait.phase(t, len(jumps))
+            if in_stance and tuple(stones_now) == tuple(jumps[stance]):
+                reached[stance] = True
+            on_goal = on_goal + 1 if set(stones_now) == set(goal) and None not in stones_now else 0
+            if on_goal >= self.success_checks:
+                success, reason = True, "success"
+                break
+        q, _ = sim.state()
+        samples.append([(step + 1) * dt, *q[:7]])
+        stones_now = self._stones_under(terrain, robot.foot_positions(q))
+        leading = int(np.argmin(reached)) if not reached.all() else len(jumps)
+        wall = time.perf_counter() - wall0
+        return ExecutionResult(
+            success=success,
+            reason=reason,
+            score=leading / len(jumps),
+            duration_s=(step + 1) * dt,
+            base=np.asarray(samples),
+            final_feet_stones=stones_now,
+            stances_reached=leading,
+            peak_torque=peak,
+            time_s=wall,
+            stats={
+                "sim_s": t_sim,
+                "mpc_s": t_mpc,
+                "wbc_s": t_wbc,
+                "replans": float(solves),
+                "mpc_converged_fraction": converged / max(solves, 1),
+                "admm_iterations_median": float(np.median(iters)) if iters else 0.0,
+                "real_time_factor": (step + 1) * dt / wall,
+            },
+            frames=frames,
+        )
+
+    def _initial_state(self, stance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Standing over the start stones: nominal base height above them, feet placed by IK, at rest."""
+        robot = self.robot
+        ground = float(stance[:, 2].mean())
+        q = robot.standing_configuration(base_xy=tuple(stance[:, :2].mean(axis=0)), ground_z=ground)
+        q = q.copy()
+        q[7:] = robot.inverse_kinematics(q[:7], stance)
+        return q, np.zeros(robot.model.nv)
+
+    def _stones_under(self, terrain: Any, feet: np.ndarray) -> list[int | None]:
+        """The available stone under each foot contact point (xy within radius + margin, z within 2 cm)."""
+        avail = np.flatnonzero(terrain.available)
+        tops = terrain.stones[avail]
+        d = np.linalg.norm(feet[:, None, :2] - tops[None, :, :2], axis=-1)  # (4, N)
+        best = np.argmin(d, axis=1)
+        out: list[int | None] = []
+        for foot in range(4):
+            j = best[foot]
+            ok = d[foot, j] <= terrain.radius + self.stone_margin and abs(feet[foot, 2] - tops[j, 2]) <= 0.02
+            out.append(int(avail[j]) if ok else None)
+        return out
+
+
+def _plan_reference(plan: Any, tau: float, knot_dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """CoM (3,), CoM velocity (3,) and forces (4, 3) N of the current MPC plan ``tau`` s after its start.
+
+    Forces are held over a knot; CoM position and velocity are interpolated linearly between the knots,
+    so that the references are continuous (a step in the velocity reference is a kick of the PD terms).
+    """
+    k_max = plan.forces.shape[0] - 1
+    k = min(int(tau / knot_dt + 1e-9), k_max)
+    w = min(max((tau - k * knot_dt) / knot_dt, 0.0), 1.0)
+    x = (1.0 - w) * plan.x[k] + w * plan.x[k + 1]
+    return x[:3], x[3:6], plan.forces[k]
