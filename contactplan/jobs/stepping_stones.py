@@ -61,7 +61,7 @@ def plan_stones_task(
     }
     ev = result.evaluation
     if result.state is None or ev is None or not task.at_goal(result.state):
-        row.update(found=False, exec_success=False, valid=False, jumps=0, reason="no plan at the goal")
+        row.update(found=False, exec_success=None, valid=False, jumps=0, reason="no plan at the goal")
         return row, {}
     jumps = task.jump_list(result.state)
     execution = ev.solution
@@ -89,7 +89,8 @@ def plan_stones_task(
         )
     row.update(
         found=result.status == "found",
-        exec_success=bool(getattr(execution, "success", False)),
+        # Only a physics check executes the plan; the centroidal check has no execution to report.
+        exec_success=bool(execution.success) if hasattr(execution, "base") else None,
         valid=not violations,
         jumps=len(jumps) - 1,
         reason=getattr(execution, "reason", ""),
@@ -195,11 +196,13 @@ def stones_plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str,
         row["status"],
         row["time_s"],
         row["checks"],
-        "succeeded" if row["exec_success"] else f"failed ({row.get('reason')})",
+        {True: "succeeded", None: "not run (no physics check)"}.get(
+            row["exec_success"], f"failed ({row.get('reason')})"
+        ),
     )
     return {
         "plan/found": float(row["found"]),
-        "exec/success": float(row["exec_success"]),
+        "exec/success": float("nan") if row["exec_success"] is None else float(row["exec_success"]),
         "plan/valid": float(row["valid"]),
         "plan/solve_time_s": float(row["time_s"]),
         "plan/dynamic_checks": float(row["checks"]),
@@ -304,10 +307,11 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
 
 
 def _summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Success = a feasible plan found (and executed, which is the check); times and checks over all maps."""
+    """Success = a feasible plan found (with the physics checker: executed to the goal); times and checks
+    over all maps."""
     times = np.array([r["time_s"] for r in rows])
     checks = np.array([r["checks"] for r in rows])
-    ok = [r for r in rows if r["found"] and r["exec_success"]]
+    ok = [r for r in rows if r["found"]]
     return {
         "setting": setting,
         "maps": len(rows),

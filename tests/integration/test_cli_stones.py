@@ -1,0 +1,83 @@
+"""CLI runs of the stepping-stone jobs with the offline centroidal check: plan files, map files, bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import run_contactplan
+
+from contactplan.plan import check_stepping_stones_plan, load_plan
+from contactplan.problems.stepping_stones.terrain import generate_terrain, save_terrain
+
+pytestmark = pytest.mark.slow
+
+CENTROIDAL = ("+experiment=stones_plan", "checker=centroidal", "job.frames=false")
+
+
+def test_stones_plan_writes_a_plan_that_validates(tmp_path: Path):
+    run = run_contactplan(*CENTROIDAL, "seed=3", run_dir=tmp_path / "r")
+    m = run.metrics
+    assert m["plan/found"] == 1.0 and m["plan/valid"] == 1.0 and m["plan/dynamic_checks"] >= 1
+    assert np.isnan(m["exec/success"])  # no physics check, no execution to report
+    plan = load_plan(tmp_path / "r" / "plans" / "plan.json")
+    assert check_stepping_stones_plan(plan, dynamics_tol=1e-3) == []
+    assert plan["terrain"]["seed"] == 3 and plan["jumps"][0] == plan["jumps"][1] == plan["start"]
+    assert plan["jumps"][-1] == plan["goal"]
+    assert plan["reported"]["dynamic_checks"] == m["plan/dynamic_checks"]
+    assert (tmp_path / "r" / "terrain.png").stat().st_size > 10_000
+
+
+def test_a_map_file_is_planned_on_and_a_damaged_one_is_refused(tmp_path: Path):
+    terrain = generate_terrain(rng=np.random.default_rng(5), seed=None, n_removed=4)
+    save_terrain(terrain, tmp_path / "map.json")
+    run = run_contactplan(*CENTROIDAL, f"task_file={tmp_path / 'map.json'}", run_dir=tmp_path / "ok")
+    plan = load_plan(tmp_path / "ok" / "plans" / "plan.json")
+    assert plan["terrain"]["removed"] == [int(r) for r in terrain.removed]
+    assert plan["goal"] == list(terrain.goal) and run.metrics["plan/found"] == 1.0
+
+    data = json.loads((tmp_path / "map.json").read_text())
+    del data["terrain"]["radius"]
+    (tmp_path / "bad.json").write_text(json.dumps(data))
+    bad = run_contactplan(
+        *CENTROIDAL, f"task_file={tmp_path / 'bad.json'}", run_dir=tmp_path / "bad", check=False
+    )
+    assert bad.returncode == 1 and "radius" in bad.stderr and "bad.json" in bad.stderr
+
+
+def test_an_unreachable_goal_is_no_plan(tmp_path: Path):
+    # A whole row of stones removed between the start (front feet on row 5) and a goal two rows ahead:
+    # no foot reaches across 0.38 m, so no plan exists.
+    terrain = generate_terrain(rng=np.random.default_rng(0), n_removed=0)
+    gap = [6 * 9 + j for j in range(9)]
+    goal = tuple(s + 18 for s in terrain.start)
+    terrain = dataclasses.replace(terrain, removed=np.array(gap), goal=goal, n_removed=len(gap))
+    save_terrain(terrain, tmp_path / "gap.json")
+    run = run_contactplan(
+        *CENTROIDAL,
+        f"task_file={tmp_path / 'gap.json'}",
+        "searcher.time_limit_s=5",
+        "problem.max_jumps=4",
+        run_dir=tmp_path / "r",
+    )
+    assert run.metrics["plan/found"] == 0.0 and run.metrics["plan/dynamic_checks"] == 0.0
+    assert not (tmp_path / "r" / "plans" / "plan.json").exists()
+    assert "no_plan" in (tmp_path / "r" / "plan.md").read_text()
+
+
+def test_stones_benchmark_writes_tables_per_setting(tmp_path: Path):
+    run = run_contactplan(
+        "+experiment=stones_benchmark", "checker=centroidal", "trials=2", run_dir=tmp_path / "r"
+    )
+    for setting in ("alpha0", "randomised"):
+        assert run.metrics[f"{setting}/success_rate"] == 1.0
+        assert run.metrics[f"{setting}/maps"] == 2.0
+        for t in range(2):
+            plan = load_plan(tmp_path / "r" / "plans" / setting / f"trial_{t:03d}.json")
+            assert check_stepping_stones_plan(plan) == []
+    rows = [json.loads(line) for line in (tmp_path / "r" / "trials.jsonl").read_text().splitlines()]
+    assert len(rows) == 4 and len({r["seed"] for r in rows}) == 4
+    assert "success_rate" in (tmp_path / "r" / "summary.md").read_text()
