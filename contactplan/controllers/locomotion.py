@@ -89,6 +89,8 @@ class JumpMPCExecutor:
         min_base_height: float = 0.08,
         extra_time: float = 0.5,
         leg_drop: float = 0.22,
+        half_knot_lead: bool = True,
+        acceleration_feedforward: bool = True,
     ) -> None:
         dt = simulator.dt
         for key, value in (("replan_period", replan_period), ("check_period", check_period)):
@@ -105,6 +107,8 @@ class JumpMPCExecutor:
         self.success_checks = success_checks
         self.stone_margin, self.min_base_height, self.extra_time = stone_margin, min_base_height, extra_time
         self.leg_drop = leg_drop
+        self.half_knot_lead = half_knot_lead
+        self.acceleration_feedforward = acceleration_feedforward
         self._loaded_terrain: Any = None
 
     def run(
@@ -143,6 +147,7 @@ class JumpMPCExecutor:
         floor_z = float(np.min(footholds[..., 2]))
 
         plan = None
+        traj: _ForceTrajectory | None = None
         plan_t0 = 0.0
         samples: list[list[float]] = []
         frames: list[np.ndarray] = []
@@ -162,20 +167,38 @@ class JumpMPCExecutor:
             if step % self.replan_steps == 0:
                 t0 = time.perf_counter()
                 hg = pin.computeCentroidalMomentum(model, data, q, v)
-                x0 = np.concatenate([data.com[0], data.vcom[0], np.asarray(hg.angular) / mass])
+                c_meas, v_meas = data.com[0].copy(), data.vcom[0].copy()
+                c_plan = c_meas.copy()
+                if self.half_knot_lead:
+                    # The model's positions lead its velocities by half a knot (see _ForceTrajectory).
+                    h = 0.5 * gait.knot_dt
+                    a_now = traj(t - plan_t0)[2] if traj is not None else np.zeros(3)
+                    c_plan += h * v_meas + 0.5 * h * h * a_now
+                x0 = np.concatenate([c_plan, v_meas, np.asarray(hg.angular) / mass])
                 problem = gait.centroidal_problem(footholds, t0=t, x0=x0, mass=mass)
+                if self.half_knot_lead:
+                    times = t + gait.knot_dt * np.arange(problem.x_ref.shape[0]) + 0.5 * gait.knot_dt
+                    problem.x_ref[:, :3] = gait.com_reference(footholds, times)[0]
                 warm = None
                 if plan is not None:
                     n = round(self.replan_steps * dt / gait.knot_dt)
                     warm = plan.shifted(n, x_tail=problem.x_ref[-n:]) if n else plan
                 plan = solver.solve(problem, warm_start=warm)
+                traj = _ForceTrajectory(
+                    plan.forces,
+                    mass=mass,
+                    knot_dt=gait.knot_dt,
+                    com=c_meas,
+                    com_velocity=v_meas,
+                    gravity=problem.gravity,
+                )
                 plan_t0 = t
                 solves += 1
                 converged += bool(plan.converged)
                 iters.append(int(plan.iterations))
                 t_mpc += time.perf_counter() - t0
             t0 = time.perf_counter()
-            com, vcom, forces = _plan_reference(plan, t - plan_t0, gait.knot_dt)
+            com, vcom, acom, forces = traj(t - plan_t0)
             feet, feet_vel, feet_acc, contact = gait.foot_targets(footholds, t)
             # In flight the CoM rises g·t_f²/8 (11 cm for 0.3 s) above lift-off: a swing curve fixed in the
             # world would ask the legs to stretch beyond their reach. Swing feet stay within leg_drop below
@@ -190,6 +213,7 @@ class JumpMPCExecutor:
                 v,
                 com=com,
                 com_velocity=vcom,
+                com_acceleration=acom if self.acceleration_feedforward else None,
                 feet=feet,
                 feet_velocity=feet_vel,
                 feet_acceleration=feet_acc,
@@ -283,14 +307,52 @@ class JumpMPCExecutor:
         return out
 
 
-def _plan_reference(plan: Any, tau: float, knot_dt: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """CoM (3,), CoM velocity (3,) and forces (4, 3) N of the current MPC plan ``tau`` s after its start.
+class _ForceTrajectory:
+    """The CoM motion that the plan's forces produce from the measured state, exactly integrated.
 
-    Forces are held over a knot; CoM position and velocity are interpolated linearly between the knots,
-    so that the references are continuous (a step in the velocity reference is a kick of the PD terms).
+    The centroidal model integrates semi-implicitly (c_{k+1} = c_k + dt·ċ_{k+1}): read with forces held
+    over a knot, its velocities are exact at the knots but its positions run half a knot ahead of the
+    motion that these forces give (for a 0.05 s knot, 2.5 cm at 1 m/s). Integrating the forces from the
+    measured state gives position, velocity and acceleration references that agree with each other and
+    with the physics; the plan's own states are not tracked.
+
+    Args:
+        forces: (K, 4, 3) planned forces, N, world frame (zero for swing feet).
+        mass: kg.
+        knot_dt: s.
+        com, com_velocity: (3,) measured CoM (m) and CoM velocity (m/s) at the plan's start, world frame.
+        gravity: m/s², along −z.
     """
-    k_max = plan.forces.shape[0] - 1
-    k = min(int(tau / knot_dt + 1e-9), k_max)
-    w = min(max((tau - k * knot_dt) / knot_dt, 0.0), 1.0)
-    x = (1.0 - w) * plan.x[k] + w * plan.x[k + 1]
-    return x[:3], x[3:6], plan.forces[k]
+
+    def __init__(
+        self,
+        forces: np.ndarray,
+        *,
+        mass: float,
+        knot_dt: float,
+        com: np.ndarray,
+        com_velocity: np.ndarray,
+        gravity: float,
+    ) -> None:
+        self.forces = forces
+        self.dt = knot_dt
+        acc = forces.sum(axis=1) / mass  # (K, 3)
+        acc[:, 2] -= gravity
+        self.acc = acc
+        vel = np.empty((acc.shape[0] + 1, 3))
+        vel[0] = com_velocity
+        vel[1:] = com_velocity + knot_dt * np.cumsum(acc, axis=0)
+        pos = np.empty_like(vel)
+        pos[0] = com
+        pos[1:] = com + np.cumsum(knot_dt * vel[:-1] + 0.5 * knot_dt * knot_dt * acc, axis=0)
+        self.vel, self.pos = vel, pos
+
+    def __call__(self, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """CoM (3,) m, velocity (3,) m/s, acceleration (3,) m/s², forces (4, 3) N, ``tau`` s after the start.
+
+        Beyond the last knot the last force is held.
+        """
+        k = min(int(tau / self.dt + 1e-9), self.acc.shape[0] - 1)
+        s = tau - k * self.dt
+        a = self.acc[k]
+        return self.pos[k] + s * self.vel[k] + 0.5 * s * s * a, self.vel[k] + s * a, a, self.forces[k]
