@@ -14,4 +14,5 @@ force_tol: 0.005         # N, worst step of the TRUE residuals for a feasible ve
 torque_tol: 0.0005       # N·m, worst step
 env_force_max: 100.0     # N, bound on each ground force component
 threads: 1
+isolate: true            # solve in a forked child: a native SCIP crash is a failed trial, not a dead run
 verbose: false

@@ -221,6 +221,9 @@ class MIQP:
     torque): every step within ``force_tol`` (N) and ``torque_tol`` (N·m), as ``CubeTask.evaluate`` reads
     the ADMM's ``converged``.
 
+    With ``isolate`` (the default) the backend solves in a forked child process, so that a native crash of
+    SCIP is a failed trial ("crashed" status), not the end of a benchmark run.
+
     Two entry points: :meth:`plan` lets the MIQP choose the contacts (the baseline, ``searcher: direct``);
     :meth:`solve` fixes them (the solver interface that ``CubeTask.evaluate`` calls).
     """
@@ -243,6 +246,7 @@ class MIQP:
         torque_tol: float = 5e-4,
         env_force_max: float = 100.0,
         threads: int = 1,
+        isolate: bool = True,
         verbose: bool = False,
     ) -> None:
         if backend not in BACKENDS:
@@ -275,6 +279,7 @@ class MIQP:
         self.cone_sides, self.first_feasible = cone_sides, bool(first_feasible)
         self.force_tol, self.torque_tol = float(force_tol), float(torque_tol)
         self.env_force_max, self.threads, self.verbose = float(env_force_max), threads, bool(verbose)
+        self.isolate = bool(isolate)
 
     # ------------------------------------------------------------------ entry points
     def solve(self, dyn: ObjectDynamics, surfaces: np.ndarray) -> MIQPSolution:
@@ -575,10 +580,11 @@ class MIQP:
         stats = dict(model.stats)
         if limit <= 0:
             x, status, nodes, objective = None, "time_limit", 0, math.nan
-        elif self.backend == "scip":
-            x, status, nodes, objective = self._solve_scip(model, limit)
         else:
-            x, status, nodes, objective = self._solve_gurobi(model, limit)
+            backend = self._solve_scip if self.backend == "scip" else self._solve_gurobi
+            x, status, nodes, objective = (
+                _isolated(backend, model, limit) if self.isolate else backend(model, limit)
+            )
         t1 = time.perf_counter()
         sol = self._extract(model, x)
         t2 = time.perf_counter()
@@ -845,3 +851,38 @@ def _check_gurobi() -> None:
         env.dispose()
     except gp.GurobiError as err:
         raise ValueError(f"solver.backend='gurobi': gurobipy has no usable licence ({err})") from err
+
+
+def _isolated(solve: Any, model: MIQPModel, limit: float) -> tuple[np.ndarray | None, str, int, float]:
+    """Run ``solve(model, limit)`` in a forked child process and return its result.
+
+    SCIP can abort the whole process from native code (a glibc malloc assertion was seen once in a
+    60-trial Table 2 run); in a child, such a crash becomes the status "crashed (<exit code>)", a failed
+    trial, and the trials already computed stay.
+    """
+    import multiprocessing as mp
+
+    ctx = mp.get_context("fork")
+    receiver, sender = ctx.Pipe(duplex=False)
+
+    def child() -> None:
+        try:
+            sender.send(solve(model, limit))
+        except Exception as err:  # noqa: BLE001 - reported to the parent as a status word
+            sender.send((None, f"error ({type(err).__name__}: {err})", 0, math.nan))
+        finally:
+            sender.close()
+
+    proc = ctx.Process(target=child, daemon=True)
+    proc.start()
+    sender.close()
+    try:
+        result = receiver.recv()
+    except EOFError:  # the child died without sending: a native crash
+        result = None
+    proc.join()
+    receiver.close()
+    if result is None:
+        log.warning("the MIQP backend crashed (exit code %s): no solution", proc.exitcode)
+        return None, f"crashed ({proc.exitcode})", 0, math.nan
+    return result

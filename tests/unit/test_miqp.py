@@ -144,3 +144,14 @@ def test_gurobi_backend_without_gurobipy_is_a_clear_error():
 def test_bad_values_are_refused_naming_the_key(kwargs, key):
     with pytest.raises(ValueError, match=key):
         MIQP(**kwargs)
+
+
+def test_a_backend_that_crashes_natively_is_a_status_not_a_dead_process():
+    import os
+
+    from contactplan.solvers.miqp import _isolated
+
+    x, status, nodes, objective = _isolated(lambda model, limit: os._exit(3), None, 1.0)
+    assert x is None and status == "crashed (3)" and nodes == 0 and np.isnan(objective)
+    x, status, _, _ = _isolated(lambda model, limit: (np.ones(2), "solution", 5, 1.0), None, 1.0)
+    assert status == "solution" and x.tolist() == [1.0, 1.0]
