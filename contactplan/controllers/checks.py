@@ -11,6 +11,9 @@ import numpy as np
 from contactplan.controllers.gait import JumpGait
 from contactplan.registry import CHECKERS
 
+CONTROLLER_DEFAULTS = {"swing_world": True}
+"""Whole-body controller parameters of the physics check, under those that the config gives."""
+
 
 @CHECKERS.register("physics")
 class PhysicsCheck:
@@ -23,7 +26,8 @@ class PhysicsCheck:
         robot: Solo12 (``robots/solo12.py``).
         simulator: a ``simulators/`` backend.
         gait: the jump gait parameters (``controllers.gait.JumpGait`` fields).
-        controller: the whole-body controller's parameters (``controllers.whole_body``).
+        controller: the whole-body controller's parameters (``controllers.whole_body``), over
+            ``CONTROLLER_DEFAULTS``.
         replan_period, success_checks, check_period, stone_margin, min_base_height, extra_time, leg_drop: see
             ``JumpMPCExecutor``.
     """
@@ -54,7 +58,7 @@ class PhysicsCheck:
         self.executor = JumpMPCExecutor(
             robot=robot,
             simulator=simulator,
-            controller=WholeBodyController(robot=robot, **(controller or {})),
+            controller=WholeBodyController(robot=robot, **{**CONTROLLER_DEFAULTS, **(controller or {})}),
             gait=self.gait,
             replan_period=replan_period,
             success_checks=success_checks,

@@ -12,6 +12,7 @@ if TYPE_CHECKING:
 _LEVEL = np.array([0.0, 0.0, 0.0, 1.0])  # identity quaternion (x, y, z, w)
 _JAC_DAMPING = 1e-8  # m^2, damping of the per-leg velocity and acceleration solves (bias < 1e-5 relative)
 _ZERO3 = np.zeros(3)
+_EZ = np.array([0.0, 0.0, 1.0])
 _EYE3 = np.eye(3)
 _ZERO18 = np.zeros(18)
 _ZERO_FEET = np.zeros((4, 3))
@@ -87,6 +88,10 @@ class WholeBodyController:
         kp_stance, kd_stance: joint PD gains of a stance leg, N.m/rad and N.m.s/rad.
         kp_swing, kd_swing: joint PD gains of a swing leg, N.m/rad and N.m.s/rad.
         feedforward: add the RNEA / contact-force feed-forward (False: pure joint PD, for tests).
+        swing_world: swing legs track their world-frame foot targets from the *measured* base pose and
+            velocity (the IK target is that leg posture seen from the desired base). In flight the base
+            cannot be steered, and a pitched base would otherwise land the front and hind feet at different
+            times. False: every leg is placed relative to the desired base.
 
     Attributes:
         peak_torque: largest |tau| (N.m) asked for since ``reset``, before clipping.
@@ -104,6 +109,7 @@ class WholeBodyController:
         kp_swing: float = 4.0,
         kd_swing: float = 0.08,
         feedforward: bool = True,
+        swing_world: bool = False,
     ) -> None:
         import pinocchio as pin
 
@@ -111,6 +117,7 @@ class WholeBodyController:
         self.kp_stance, self.kd_stance = _gain("kp_stance", kp_stance), _gain("kd_stance", kd_stance)
         self.kp_swing, self.kd_swing = _gain("kp_swing", kp_swing), _gain("kd_swing", kd_swing)
         self.feedforward = bool(feedforward)
+        self.swing_world = bool(swing_world)
         self._pin = pin
         self._model = robot.model
         self._data = robot.new_data()  # measured state
@@ -220,7 +227,16 @@ class WholeBodyController:
         # Joint targets by IK; robot.data then holds the Jacobians at the target configuration.
         q_des = self.q_des
         q_des[:3], q_des[3:7] = position, quat
-        q_des[7:] = robot.inverse_kinematics(q_des[:7], feet)
+        feet_ik = feet
+        swing = ~stance
+        if self.swing_world and swing.any():
+            # A swing foot follows its world target from the measured base pose (in flight the base cannot
+            # be brought to the desired one): the same leg posture, seen from the desired base.
+            rot = data.oMi[1].rotation
+            lift = robot.foot_radius * _EZ
+            feet_ik = feet.copy()
+            feet_ik[swing] = position + ((feet[swing] + lift - q[:3]) @ rot) @ rot_des.T - lift
+        q_des[7:] = robot.inverse_kinematics(q_des[:7], feet_ik)
         self.last_ik_error = robot.last_ik_error
         jac_des = self._foot_jacobians(robot.data)
         # Joint velocities and accelerations per leg: J_leg qdot_leg = xdot_foot - J_base v_base, solved
@@ -231,6 +247,14 @@ class WholeBodyController:
         legs_t = np.swapaxes(legs, 1, 2)
         pinv = np.linalg.inv(legs_t @ legs + self._damping) @ legs_t  # (4, 3, 3)
         rhs = feet_vel - jac_des[:, :, :6] @ v_des[:6]
+        if self.swing_world and swing.any():
+            # Swing legs: the foot's world velocity given the measured base motion (measured Jacobians).
+            legs_m = np.array([jac[k, :, 6 + 3 * k : 9 + 3 * k] for k in range(4)])[swing]
+            legs_mt = np.swapaxes(legs_m, 1, 2)
+            rhs_m = feet_vel[swing] - jac[swing, :, :6] @ v[:6]
+            pinv = pinv.copy()
+            pinv[swing] = np.linalg.inv(legs_mt @ legs_m + self._damping) @ legs_mt
+            rhs[swing] = rhs_m
         v_des[6:] = (pinv @ rhs[:, :, None]).reshape(12)
 
         if self.feedforward:
