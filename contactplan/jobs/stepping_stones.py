@@ -29,6 +29,7 @@ class LocomotionComponents:
     searcher: Any
     solver: Any
     planner: str
+    simulator_name: str | None
 
 
 def build_locomotion(cfg: DictConfig, problem_overrides: dict | None = None) -> LocomotionComponents:
@@ -41,7 +42,14 @@ def build_locomotion(cfg: DictConfig, problem_overrides: dict | None = None) -> 
     solver = SOLVERS.build(cfg.solver)
     searcher = SEARCHERS.build(cfg.searcher, model=None)
     return LocomotionComponents(
-        robot, simulator, checker, problem, searcher, solver, planner=f"{cfg.searcher.name}+{cfg.solver.name}"
+        robot,
+        simulator,
+        checker,
+        problem,
+        searcher,
+        solver,
+        planner=f"{cfg.searcher.name}+{cfg.solver.name}",
+        simulator_name=cfg.simulator.name if cfg.get("simulator") is not None else None,
     )
 
 
@@ -135,7 +143,7 @@ def _centroidal_section(comp: LocomotionComponents, task: Any, jumps: list) -> d
 
 def _execution_section(execution: Any, comp: LocomotionComponents) -> dict:
     return {
-        "simulator": comp.simulator.name if comp.simulator is not None else None,
+        "simulator": comp.simulator_name,
         "dt": comp.simulator.dt,
         "success": bool(execution.success),
         "duration_s": float(execution.duration_s),
@@ -219,7 +227,7 @@ def _frame_strip(comp: LocomotionComponents, task: Any, jumps: list, path: Path,
         task.terrain, [tuple(j) for j in jumps], comp.solver, frame_every_s=every_s
     )
     if not result.frames:
-        log.info("the %s simulator has no offscreen renderer here: no frames.png", comp.simulator.name)
+        log.info("the %s simulator has no offscreen renderer here: no frames.png", comp.simulator_name)
         return
     save_frame_strip(result.frames, path)
 
