@@ -28,8 +28,8 @@ class PhysicsCheck:
         gait: the jump gait parameters (``controllers.gait.JumpGait`` fields).
         controller: the whole-body controller's parameters (``controllers.whole_body``), over
             ``CONTROLLER_DEFAULTS``.
-        replan_period, success_checks, check_period, stone_margin, min_base_height, extra_time, leg_drop: see
-            ``JumpMPCExecutor``.
+        replan_period, success_checks, check_period, stone_margin, min_base_height, extra_time, leg_drop,
+            half_knot_lead, acceleration_feedforward: see ``JumpMPCExecutor``.
     """
 
     def __init__(
@@ -46,6 +46,8 @@ class PhysicsCheck:
         min_base_height: float = 0.08,
         extra_time: float = 0.5,
         leg_drop: float = 0.22,
+        half_knot_lead: bool = True,
+        acceleration_feedforward: bool = True,
     ) -> None:
         from contactplan.controllers.locomotion import JumpMPCExecutor
         from contactplan.controllers.whole_body import WholeBodyController
@@ -67,6 +69,8 @@ class PhysicsCheck:
             min_base_height=min_base_height,
             extra_time=extra_time,
             leg_drop=leg_drop,
+            half_knot_lead=half_knot_lead,
+            acceleration_feedforward=acceleration_feedforward,
         )
         self.robot = robot
         self.frame_every_s = 0.0

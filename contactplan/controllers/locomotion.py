@@ -56,9 +56,10 @@ class JumpMPCExecutor:
     """Executes a jump plan with MPC replanning on the centroidal ADMM and whole-body control.
 
     Every ``replan_period`` the centroidal problem of the next ``gait.horizon_stances`` stances is solved
-    from the measured centroidal state (CoM, CoM velocity, angular momentum / m, world frame); between
-    replans the whole-body controller tracks the plan's CoM and the gait's foot trajectories with the
-    planned contact forces as feed-forward, at the simulator's rate (1 kHz).
+    from the measured centroidal state (CoM, CoM velocity, angular momentum / m, world frame). Between
+    replans the whole-body controller tracks the CoM motion that the planned forces give from the state
+    measured at the replan (exact integration, see ``_ForceTrajectory``), with the planned forces as
+    feed-forward and the gait's foot trajectories, at the simulator's rate (1 kHz).
 
     Args:
         robot: the Solo12 model (``contactplan.robots.solo12``).
@@ -73,6 +74,12 @@ class JumpMPCExecutor:
         min_base_height: m above the lowest stone top under which the robot has fallen.
         extra_time: s allowed after the last landing beyond the success checks before "timeout".
         leg_drop: m, the largest height of the CoM above a swing foot's target (the legs' comfortable reach).
+        half_knot_lead: the model's positions lead its velocities by half a knot (semi-implicit Euler): the
+            MPC starts from the CoM extrapolated half a knot ahead and tracks the gait's CoM reference half
+            a knot later. False: the measured CoM and the reference at the knot times (24 randomised plans:
+            13/24 successes in PyBullet against 20/24).
+        acceleration_feedforward: give the WBC the CoM acceleration of the planned forces (the base
+            acceleration of its inverse dynamics); False: zero.
     """
 
     def __init__(
