@@ -19,3 +19,4 @@ extra_time: 0.5          # s after the last landing and the checks before a time
 leg_drop: 0.22           # m, the largest CoM height above a swing foot's target (the legs' reach)
 half_knot_lead: true     # the MPC's x0 / CoM reference read half a knot ahead (semi-implicit model positions)
 acceleration_feedforward: true  # the CoM acceleration of the planned forces enters the WBC's inverse dynamics
+landing_blend: 0.05       # s from the touch-down base orientation to level

@@ -29,7 +29,7 @@ class PhysicsCheck:
         controller: the whole-body controller's parameters (``controllers.whole_body``), over
             ``CONTROLLER_DEFAULTS``.
         replan_period, success_checks, check_period, stone_margin, min_base_height, extra_time, leg_drop,
-            half_knot_lead, acceleration_feedforward: see ``JumpMPCExecutor``.
+            half_knot_lead, acceleration_feedforward, landing_blend: see ``JumpMPCExecutor``.
     """
 
     def __init__(
@@ -48,6 +48,7 @@ class PhysicsCheck:
         leg_drop: float = 0.22,
         half_knot_lead: bool = True,
         acceleration_feedforward: bool = True,
+        landing_blend: float = 0.05,
     ) -> None:
         from contactplan.controllers.locomotion import JumpMPCExecutor
         from contactplan.controllers.whole_body import WholeBodyController
@@ -71,6 +72,7 @@ class PhysicsCheck:
             leg_drop=leg_drop,
             half_knot_lead=half_knot_lead,
             acceleration_feedforward=acceleration_feedforward,
+            landing_blend=landing_blend,
         )
         self.robot = robot
         self.frame_every_s = 0.0

@@ -98,6 +98,7 @@ class JumpMPCExecutor:
         leg_drop: float = 0.22,
         half_knot_lead: bool = True,
         acceleration_feedforward: bool = True,
+        landing_blend: float = 0.05,
     ) -> None:
         dt = simulator.dt
         for key, value in (("replan_period", replan_period), ("check_period", check_period)):
@@ -106,6 +107,8 @@ class JumpMPCExecutor:
                 raise ValueError(
                     f"checker.{key} must be a positive multiple of the simulator step {dt}, got {value}"
                 )
+        if not np.isfinite(landing_blend) or landing_blend < 0:
+            raise ValueError(f"checker.landing_blend must be >= 0 (s), got {landing_blend}")
         if success_checks < 1:
             raise ValueError(f"checker.success_checks must be >= 1, got {success_checks}")
         self.robot, self.simulator, self.controller, self.gait = robot, simulator, controller, gait
@@ -116,6 +119,7 @@ class JumpMPCExecutor:
         self.leg_drop = leg_drop
         self.half_knot_lead = half_knot_lead
         self.acceleration_feedforward = acceleration_feedforward
+        self.landing_blend = float(landing_blend)
         self._loaded_terrain: Any = None
 
     def run(
@@ -168,6 +172,7 @@ class JumpMPCExecutor:
         iters: list[int] = []
         stones_now: list[int | None] = [None] * 4
         step = 0
+        was_contact, touchdown_t, touchdown_quat = True, -np.inf, np.array([0.0, 0.0, 0.0, 1.0])
         for step in range(n_steps):
             t = step * dt
             q, v = sim.state()
@@ -215,10 +220,21 @@ class JumpMPCExecutor:
             feet[lifted, 2] = low
             feet_vel[lifted, 2] = vcom[2]
             feet_acc[lifted, 2] = 0.0
+            pose = None
+            if self.landing_blend > 0:
+                if contact[0] and not was_contact:
+                    touchdown_quat, touchdown_t = q[3:7].copy(), t
+                was_contact = bool(contact[0])
+                w = (t - touchdown_t) / self.landing_blend
+                if contact[0] and w < 1.0:
+                    # Bring the base from its touch-down orientation to level over landing_blend s.
+                    pose = np.zeros(7)
+                    pose[3:] = _slerp_level(touchdown_quat, w)
             tau = self.controller.torques(
                 q,
                 v,
                 com=com,
+                base_pose=pose,
                 com_velocity=vcom,
                 com_acceleration=acom if self.acceleration_feedforward else None,
                 feet=feet,
@@ -312,6 +328,19 @@ class JumpMPCExecutor:
             ok = d[foot, j] <= terrain.radius + self.stone_margin and abs(feet[foot, 2] - tops[j, 2]) <= 0.02
             out.append(int(avail[j]) if ok else None)
         return out
+
+
+def _slerp_level(quat: np.ndarray, w: float) -> np.ndarray:
+    """(4,) unit quaternion (x, y, z, w) a fraction w in [0, 1] of the way from ``quat`` to identity."""
+    q = quat / np.linalg.norm(quat)
+    if q[3] < 0:
+        q = -q
+    angle = 2.0 * np.arccos(min(q[3], 1.0))
+    if angle < 1e-9:
+        return np.array([0.0, 0.0, 0.0, 1.0])
+    axis = q[:3] / np.sin(0.5 * angle)
+    half = 0.5 * (1.0 - w) * angle
+    return np.concatenate([axis * np.sin(half), [np.cos(half)]])
 
 
 class _ForceTrajectory:
