@@ -853,12 +853,18 @@ def _check_gurobi() -> None:
         raise ValueError(f"solver.backend='gurobi': gurobipy has no usable licence ({err})") from err
 
 
-def _isolated(solve: Any, model: MIQPModel, limit: float) -> tuple[np.ndarray | None, str, int, float]:
+_ISOLATION_GRACE_S = 30.0  # s beyond the time limit before a silent backend child is killed
+
+
+def _isolated(
+    solve: Any, model: MIQPModel, limit: float, *, grace_s: float = _ISOLATION_GRACE_S
+) -> tuple[np.ndarray | None, str, int, float]:
     """Run ``solve(model, limit)`` in a forked child process and return its result.
 
-    SCIP can abort the whole process from native code (a glibc malloc assertion was seen once in a
-    60-trial Table 2 run); in a child, such a crash becomes the status "crashed (<exit code>)", a failed
-    trial, and the trials already computed stay.
+    SCIP can abort the whole process from native code (a glibc malloc assertion, reproducibly on one
+    Table 2 task with 2 SC); in a child, such a crash becomes the status "crashed (<exit code>)", a failed
+    trial, and the trials already computed stay. A child silent beyond the time limit plus a grace period
+    is killed.
     """
     import multiprocessing as mp
 
@@ -876,10 +882,16 @@ def _isolated(solve: Any, model: MIQPModel, limit: float) -> tuple[np.ndarray | 
     proc = ctx.Process(target=child, daemon=True)
     proc.start()
     sender.close()
-    try:
-        result = receiver.recv()
-    except EOFError:  # the child died without sending: a native crash
-        result = None
+    result = None
+    # A child that aborts in native code can also hang instead of exiting: wait for the time limit plus a
+    # grace period, then kill it.
+    if receiver.poll(limit + grace_s):
+        try:
+            result = receiver.recv()
+        except EOFError:  # the child died without sending: a native crash
+            result = None
+    if result is None and proc.is_alive():
+        proc.kill()
     proc.join()
     receiver.close()
     if result is None:

@@ -1,6 +1,7 @@
 """MIQP baseline: McCormick envelopes, true errors of its plan files, fixed contacts, time limits."""
 
 import importlib.util
+import time
 
 import numpy as np
 import pytest
@@ -155,3 +156,6 @@ def test_a_backend_that_crashes_natively_is_a_status_not_a_dead_process():
     assert x is None and status == "crashed (3)" and nodes == 0 and np.isnan(objective)
     x, status, _, _ = _isolated(lambda model, limit: (np.ones(2), "solution", 5, 1.0), None, 1.0)
     assert status == "solution" and x.tolist() == [1.0, 1.0]
+    # A child that hangs after a native abort is killed once the limit and the grace period have passed.
+    x, status, _, _ = _isolated(lambda model, limit: time.sleep(60), None, 0.1, grace_s=0.2)
+    assert x is None and status.startswith("crashed")
