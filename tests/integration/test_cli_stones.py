@@ -81,3 +81,17 @@ def test_stones_benchmark_writes_tables_per_setting(tmp_path: Path):
     rows = [json.loads(line) for line in (tmp_path / "r" / "trials.jsonl").read_text().splitlines()]
     assert len(rows) == 4 and len({r["seed"] for r in rows}) == 4
     assert "success_rate" in (tmp_path / "r" / "summary.md").read_text()
+
+
+@pytest.mark.parametrize("simulator", ["pybullet", "mujoco"])
+def test_stones_plan_finds_and_executes_a_plan_in_physics(tmp_path: Path, simulator: str):
+    run = run_contactplan("+experiment=stones_plan", f"simulator={simulator}", run_dir=tmp_path / "r")
+    m = run.metrics
+    assert m["plan/found"] == 1.0 and m["exec/success"] == 1.0 and m["plan/valid"] == 1.0
+    assert 0 < m["exec/peak_torque_Nm"] <= 10.0  # within the robot's torque limit
+    plan = load_plan(tmp_path / "r" / "plans" / "plan.json")
+    assert check_stepping_stones_plan(plan) == []
+    ex = plan["execution"]
+    assert ex["simulator"] == simulator and ex["success"] and ex["final_feet_stones"] == plan["goal"]
+    if (tmp_path / "r" / "frames.png").exists():  # offscreen rendering where the machine has it
+        assert (tmp_path / "r" / "frames.gif").stat().st_size > 10_000
