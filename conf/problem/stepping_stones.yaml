@@ -14,6 +14,7 @@ goal_tolerance: 0.07        # each goal stone within this of the translated nomi
 foot_ellipse_scale: 1.1     # per-foot reach: ellipse (e_x, e_y) * (scale + alpha_xy / 2) about its stone
 d_step: 0.25                # the 4-foot centre moves inside the ellipse (d_step, ratio * d_step)
 centre_ellipse_ratio: 0.65
+stance_tolerance: 0.12      # m, each foot within this of its nominal place about the stance centre (null: off)
 keep_fraction: 0.3333333333333333  # the best third by goal distance (rounded up, at least 1)
 max_jumps: 12               # horizon: searched jumps after which a state not at the goal scores -W unchecked
 start_repeats: 2            # the checked plan opens with the start stance this many times

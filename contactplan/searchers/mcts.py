@@ -23,6 +23,7 @@ class Node:
     prior: float = 1.0
     visits: int = 0
     value_sum: float = 0.0
+    value_max: float = -math.inf  # max backup: a leaf's rollout value, else the max over visited children
     children: dict[Hashable, Node] | None = None  # None until expanded
     exhausted: bool = False  # every complete plan below has been checked (or it is a dead end)
 
@@ -44,6 +45,13 @@ class MCTS:
     priors and leaf value come from ``model.predict(problem, state, actions)``; without, the search is
     MCTS^U: uniform prior, value 0. Stops at the first feasible plan, at the budget, at the time limit,
     or when every plan has been checked.
+
+    ``backup: mean`` scores a child by the mean of the values backed up through it (eq. 1);
+    ``backup: max`` by the max over its visited children, recursively (a leaf: its rollout value), so
+    that a checked plan that failed lowers its prefixes. Max suits wide, deterministic single-agent trees
+    such as the stepping stones (about 170 children per node): there, expanding a good child averages in
+    its many poor children, its mean falls below that of its unexpanded siblings, and the mean-backup
+    search goes breadth first.
     """
 
     def __init__(
@@ -55,6 +63,7 @@ class MCTS:
         exploration: float = 0.5,
         rollout_depth: int | None = None,
         unvisited: str = "random",
+        backup: str = "mean",
         max_iterations: int = 100_000,
         model: Any = None,
     ) -> None:
@@ -66,13 +75,15 @@ class MCTS:
             raise ValueError(f"searcher.selection must be 'ucb' or 'puct', got {selection!r}")
         if unvisited not in ("random", "greedy"):
             raise ValueError(f"searcher.unvisited must be 'random' or 'greedy', got {unvisited!r}")
+        if backup not in ("mean", "max"):
+            raise ValueError(f"searcher.backup must be 'mean' or 'max', got {backup!r}")
         if exploration < 0:
             raise ValueError(f"searcher.exploration must be >= 0, got {exploration}")
         if rollout_depth is not None and rollout_depth < 0:
             raise ValueError(f"searcher.rollout_depth must be >= 0 or null, got {rollout_depth}")
         self.budget, self.time_limit_s = budget, float(time_limit_s)
         self.selection, self.exploration = selection, float(exploration)
-        self.rollout_depth, self.unvisited = rollout_depth, unvisited
+        self.rollout_depth, self.unvisited, self.backup = rollout_depth, unvisited, backup
         self.max_iterations, self.model = int(max_iterations), model
 
     def search(self, problem: SearchProblem, solver: Any, *, rng: np.random.Generator) -> SearchResult:
@@ -158,14 +169,19 @@ class MCTS:
             node = self._best_child(node, live)
         return node
 
+    def _value(self, node: Node) -> float:
+        if self.backup == "max":
+            return node.value_max if node.visits else 0.0
+        return node.q
+
     def _best_child(self, node: Node, live: list[Node]) -> Node:
         total = sum(c.visits for c in node.children.values())
         if self.selection == "ucb":
             log_n = math.log(max(total, 1))
-            scores = [c.q + self.exploration * math.sqrt(log_n / c.visits) for c in live]
+            scores = [self._value(c) + self.exploration * math.sqrt(log_n / c.visits) for c in live]
         else:
             root_n = math.sqrt(1 + total)
-            scores = [c.q + self.exploration * c.prior * root_n / (1 + c.visits) for c in live]
+            scores = [self._value(c) + self.exploration * c.prior * root_n / (1 + c.visits) for c in live]
         return live[int(np.argmax(scores))]
 
     def _expand(self, node: Node, problem: SearchProblem) -> float:
@@ -210,11 +226,13 @@ class MCTS:
             return check(state)
         return float(problem.shaped_reward(state))
 
-    @staticmethod
-    def _backup(node: Node | None, value: float) -> None:
+    def _backup(self, node: Node | None, value: float) -> None:
         while node is not None:
             node.visits += 1
             node.value_sum += value
+            if self.backup == "max":
+                seen = [c.value_max for c in (node.children or {}).values() if c.visits]
+                node.value_max = max(seen) if seen else value
             if node.children and all(c.exhausted for c in node.children.values()):
                 node.exhausted = True
             node = node.parent

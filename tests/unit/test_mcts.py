@@ -7,10 +7,10 @@ from toy_problem import ToyBits
 from contactplan.searchers.mcts import MCTS
 
 
-@pytest.mark.parametrize("selection", ["ucb", "puct"])
-def test_finds_the_only_feasible_sequence(selection):
+@pytest.mark.parametrize(("selection", "backup"), [("ucb", "mean"), ("puct", "mean"), ("ucb", "max")])
+def test_finds_the_only_feasible_sequence(selection, backup):
     problem = ToyBits(n=6, target=(1, 0, 1, 1, 0, 0))
-    result = MCTS(budget=64, selection=selection, exploration=0.5).search(
+    result = MCTS(budget=64, selection=selection, exploration=0.5, backup=backup).search(
         problem, None, rng=np.random.default_rng(0)
     )
     assert result.status == "found" and result.state == (1, 0, 1, 1, 0, 0)
@@ -36,7 +36,9 @@ def test_guided_search_beats_a_budget_that_random_draws_rarely_meet():
     assert result.status == "found"
 
 
-@pytest.mark.parametrize("key, value", [("budget", 0), ("selection", "greedy"), ("time_limit_s", 0.0)])
+@pytest.mark.parametrize(
+    "key, value", [("budget", 0), ("selection", "greedy"), ("time_limit_s", 0.0), ("backup", "median")]
+)
 def test_bad_parameters_are_refused(key, value):
     with pytest.raises(ValueError, match=f"searcher.{key}"):
         MCTS(**{key: value})

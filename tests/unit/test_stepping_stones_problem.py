@@ -41,6 +41,8 @@ class StepChecker:
 
 
 def _task(seed=0, **kwargs):
+    """A task with SPEC.md's pruning alone unless ``stance_tolerance`` is given (the rules under test)."""
+    kwargs.setdefault("stance_tolerance", None)
     return SteppingStonesProblem(**kwargs).sample_task(np.random.default_rng(seed), seed=seed)
 
 
@@ -252,6 +254,39 @@ def test_mcts_finds_the_goal_and_the_plan_validates(alpha_xy, seed, tmp_path):
     assert (again.goal, again.grid) == (task.terrain.goal, task.terrain.grid)
     png = plot_terrain(task.terrain, tmp_path / "plan.png", jumps=jumps, title="test")
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_stance_tolerance_keeps_the_stance_shape():
+    loose = _task(3, alpha_xy=0.5, n_removed=0, keep_fraction=1.0)
+    tight = _task(3, alpha_xy=0.5, n_removed=0, keep_fraction=1.0, stance_tolerance=0.12)
+    start = loose.terrain.start
+    nominal = np.array([[0.19, 0.147], [0.19, -0.147], [-0.19, 0.147], [-0.19, -0.147]])
+    xy = loose.terrain.stones[:, :2]
+
+    def worst(stance):
+        feet = xy[list(stance)]
+        return float(np.linalg.norm(feet - feet.mean(axis=0) - nominal, axis=1).max())
+
+    assert set(tight.successors(start)) < set(loose.successors(start))
+    assert all(worst(st) <= 0.12 for st in tight.successors(start))
+    assert any(worst(st) > 0.12 for st in loose.successors(start))
+
+
+def test_max_backup_finds_a_plan_that_needs_a_detour():
+    # Map 2 of the benchmark seeds: the two stones next to the HR goal stone are removed, so HR must come
+    # round; about 170 stances per node. Max backup finds it in a few thousand iterations (the mean backup
+    # had found nothing after 100 000: it goes breadth first on such wide trees).
+    seq = np.random.SeedSequence([0, 0, 2])
+    task = SteppingStonesProblem(checker=StepChecker(bound=0.3), stance_tolerance=None).sample_task(
+        np.random.default_rng(seq), seed=int(seq.generate_state(1)[0])
+    )
+    near = {task.terrain.goal[3] + 1, task.terrain.goal[3] + 9}  # the +y and +x neighbours of the HR goal
+    assert near <= set(task.terrain.removed.tolist())
+    search = MCTS(
+        budget=50, rollout_depth=1, unvisited="greedy", exploration=0.05, backup="max", max_iterations=40_000
+    )
+    result = search.search(task, None, rng=np.random.default_rng(1))
+    assert result.status == "found" and task.jump_list(result.state)[-1] == task.terrain.goal
 
 
 def test_an_unreachable_goal_gives_no_plan():

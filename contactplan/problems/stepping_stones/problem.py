@@ -55,6 +55,7 @@ class SteppingStonesTask:
     foot_ellipse_scale: float = 1.1
     d_step: float = 0.25
     centre_ellipse_ratio: float = 0.65
+    stance_tolerance: float | None = None
     keep_fraction: float = 1.0 / 3.0
     max_jumps: int = 12
     start_repeats: int = 2
@@ -73,6 +74,8 @@ class SteppingStonesTask:
         self._goal_xyz = ter.stones[list(ter.goal)]  # (4, 3)
         self._foot_axes = np.array(ter.spacing) * (self.foot_ellipse_scale + ter.alpha_xy / 2)
         self._centre_axes = np.array([self.d_step, self.centre_ellipse_ratio * self.d_step])
+        ex, ey = ter.spacing
+        self._nominal_offsets = np.array([[ex, ey], [ex, -ey], [-ex, ey], [-ex, -ey]])  # FL, FR, HL, HR
         avail = ter.stones[self._ids]
         diff = avail[:, None, :] - avail[None, :, :]
         self.d_max = float(np.sqrt((diff**2).sum(axis=-1).max())) if len(avail) > 1 else 1.0
@@ -169,7 +172,9 @@ class SteppingStonesTask:
         Per foot, the available stones inside the ellipse of semi-axes (e_x, e_y) * (scale + alpha_xy / 2)
         about its stone; of their combinations, those whose 4-foot centre moves inside the ellipse
         (d_step, ratio * d_step) (axes along x, y), on 4 different stones, with legs not crossing, other
-        than ``stance`` itself; then the best ``keep_fraction`` (rounded up, at least 1) by goal distance.
+        than ``stance`` itself, and (with ``stance_tolerance``) each foot within that distance (xy) of its
+        nominal place (±e_x, ±e_y) about the stance centre; then the best ``keep_fraction`` (rounded up, at
+        least 1) by goal distance.
         """
         stance = tuple(int(s) for s in stance)
         if stance in self._successors:
@@ -200,6 +205,11 @@ class SteppingStonesTask:
         stay = np.all(combos == np.array(stance), axis=1)
         combos = combos[~stay]
         combos = combos[~legs_cross(xy[combos])]
+        if self.stance_tolerance is not None and combos.shape[0]:
+            # Solo12 keeps its stance shape: each foot near its nominal place about the stance centre.
+            feet = xy[combos]  # (M, 4, 2)
+            off = feet - feet.mean(axis=1, keepdims=True) - self._nominal_offsets
+            combos = combos[np.all(np.linalg.norm(off, axis=-1) <= self.stance_tolerance, axis=1)]
         if combos.shape[0]:
             # Goal distance: the mean over feet of |stone - goal stone| (3-D).
             dist = np.linalg.norm(self._xyz[combos] - self._goal_xyz[None], axis=2).mean(axis=1)
@@ -246,6 +256,9 @@ class SteppingStonesProblem:
         foot_ellipse_scale: per-foot reach ellipse (e_x, e_y) * (scale + alpha_xy / 2).
         d_step: the centre's longitudinal reach per jump, m.
         centre_ellipse_ratio: lateral / longitudinal semi-axis of the centre ellipse.
+        stance_tolerance: m, each foot of a next stance within this (xy) of its nominal place about the
+            stance centre, (±e_x, ±e_y) for FL, FR, HL, HR; None: no shape filter (SPEC.md's pruning alone
+            lets stances stretch to 0.57 m, which Solo12 cannot execute).
         keep_fraction: fraction of the pruned stances kept, by goal distance, in (0, 1].
         max_jumps: horizon: searched jumps after which a state not at the goal is terminal and infeasible
             (12 by default: the goal is 2-3 jumps away, 12 leaves room for detours around removed stones).
@@ -275,6 +288,7 @@ class SteppingStonesProblem:
         foot_ellipse_scale: float = 1.1,
         d_step: float = 0.25,
         centre_ellipse_ratio: float = 0.65,
+        stance_tolerance: float | None = 0.12,
         keep_fraction: float = 1.0 / 3.0,
         max_jumps: int = 12,
         start_repeats: int = 2,
@@ -302,6 +316,8 @@ class SteppingStonesProblem:
         ):
             if not (isinstance(value, (int, float)) and value > 0):
                 raise ValueError(f"problem.{key} must be > 0, got {value!r}")
+        if stance_tolerance is not None and not stance_tolerance > 0:
+            raise ValueError(f"problem.stance_tolerance must be > 0 m or null, got {stance_tolerance!r}")
         if not 0 < keep_fraction <= 1:
             raise ValueError(f"problem.keep_fraction must be in (0, 1], got {keep_fraction}")
         for key, value in (("max_jumps", max_jumps), ("start_repeats", start_repeats)):
@@ -316,6 +332,7 @@ class SteppingStonesProblem:
             "foot_ellipse_scale": float(foot_ellipse_scale),
             "d_step": float(d_step),
             "centre_ellipse_ratio": float(centre_ellipse_ratio),
+            "stance_tolerance": None if stance_tolerance is None else float(stance_tolerance),
             "keep_fraction": float(keep_fraction),
             "max_jumps": int(max_jumps),
             "start_repeats": int(start_repeats),
