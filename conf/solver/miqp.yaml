@@ -15,4 +15,5 @@ torque_tol: 0.0005       # N·m, worst step
 env_force_max: 100.0     # N, bound on each ground force component
 threads: 1
 isolate: true            # solve in a forked child: a native SCIP crash is a failed trial, not a dead run
+scip_params: {}          # extra SCIP parameters, e.g. {limits/gap: 0.01, misc/usesymmetry: 0}
 verbose: false

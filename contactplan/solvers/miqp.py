@@ -247,6 +247,7 @@ class MIQP:
         env_force_max: float = 100.0,
         threads: int = 1,
         isolate: bool = True,
+        scip_params: dict[str, Any] | None = None,
         verbose: bool = False,
     ) -> None:
         if backend not in BACKENDS:
@@ -280,6 +281,7 @@ class MIQP:
         self.force_tol, self.torque_tol = float(force_tol), float(torque_tol)
         self.env_force_max, self.threads, self.verbose = float(env_force_max), threads, bool(verbose)
         self.isolate = bool(isolate)
+        self.scip_params = dict(scip_params or {})
 
     # ------------------------------------------------------------------ entry points
     def solve(self, dyn: ObjectDynamics, surfaces: np.ndarray) -> MIQPSolution:
@@ -645,6 +647,8 @@ class MIQP:
         scip.setParam("lp/threads", self.threads)
         if self.first_feasible:
             scip.setParam("limits/solutions", 1)
+        for key, value in self.scip_params.items():
+            scip.setParam(key, value)
         scip.optimize()
         raw = scip.getStatus()
         nodes = int(scip.getNNodes())
