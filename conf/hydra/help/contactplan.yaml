@@ -11,6 +11,8 @@ header: |
 
   Examples:
     python -m contactplan +experiment=manip_primitives trials=10 seed=1
+    python -m contactplan +experiment=table1 trials=5              (MIQP vs MCTS^U, paper Table 1)
+    python -m contactplan +experiment=stones_plan simulator=mujoco (Solo12 on stepping stones)
     python -m contactplan searcher=random_shooting searcher.budget=50 hydra.run.dir=/tmp/run
     python -m contactplan logger=wandb                     (offline; upload later with `wandb sync`)
 
