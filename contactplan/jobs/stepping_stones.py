@@ -67,6 +67,7 @@ def plan_stones_task(
         "iterations": result.n_iterations,
         "check_time_s": result.stats.get("check_time_s", float("nan")),
     }
+    row.update(_time_split(task.timing, result.time_s))
     ev = result.evaluation
     if result.state is None or ev is None or not task.at_goal(result.state):
         row.update(found=False, exec_success=None, valid=False, jumps=0, reason="no plan at the goal")
@@ -107,6 +108,33 @@ def plan_stones_task(
         violations="; ".join(violations[:3]),
     )
     return row, plan
+
+
+TIMING_COLUMNS = [
+    "setting",
+    "time_median_s",
+    "tree_s",
+    "pruning_s",
+    "sim_s",
+    "mpc_s",
+    "wbc_s",
+    "mpc_ms_per_solve",
+]
+
+
+def _time_split(timing: dict[str, float], total: float) -> dict[str, float]:
+    """Where one search's time went, s: the tree (selection, rollouts, backups), the pruning of expansions,
+    and inside the physics checks the simulator steps, the MPC solves and the whole-body controller."""
+    check = timing.get("checker_s", 0.0)
+    replans = timing.get("checker_replans", 0.0)
+    return {
+        "tree_s": total - check - timing.get("pruning_s", 0.0),
+        "pruning_s": timing.get("pruning_s", 0.0),
+        "sim_s": timing.get("checker_sim_s", 0.0),
+        "mpc_s": timing.get("checker_mpc_s", 0.0),
+        "wbc_s": timing.get("checker_wbc_s", 0.0),
+        "mpc_ms_per_solve": 1e3 * timing.get("checker_mpc_s", 0.0) / replans if replans else float("nan"),
+    }
 
 
 def _gait_section(gait: Any) -> dict:
@@ -264,7 +292,8 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
     """``trials`` seeded maps per setting of ``job.settings`` (problem overrides, e.g. α): search + execution.
 
     Map t of setting g is drawn from SeedSequence([seed, g, t]). Writes ``trials.{csv,md,jsonl}``,
-    ``summary.{csv,md}`` and ``plans/<setting>/trial_XXX.json``. Metrics per setting S:
+    ``summary.{csv,md}``, ``timing.{csv,md}`` (where the time goes) and ``plans/<setting>/trial_XXX.json``.
+    Metrics per setting S:
     ``S/success_rate``, ``S/time_median_s``, ``S/time_worst_s``, ``S/checks_median``, ``S/checks_worst``.
     """
     trials = int(cfg.trials)
@@ -310,8 +339,18 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
         metrics.update({f"{setting}/{k}": float(v) for k, v in s.items() if k != "setting"})
     write_table(rows, TRIAL_COLUMNS, run_dir / "trials")
     md = write_table(summary, SUMMARY_COLUMNS, run_dir / "summary")
+    timing = [_timing_summary(name, [r for r in rows if r["setting"] == name]) for name in settings]
+    write_table(timing, TIMING_COLUMNS, run_dir / "timing")
     log.info("summary\n%s", md)
     return metrics
+
+
+def _timing_summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Medians over the maps of a setting of the per-search time split (s; MPC: ms per solve)."""
+    out: dict[str, Any] = {"setting": setting, "time_median_s": float(np.median([r["time_s"] for r in rows]))}
+    for key in TIMING_COLUMNS[2:]:
+        out[key] = float(np.nanmedian([r[key] for r in rows]))
+    return out
 
 
 def _summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:

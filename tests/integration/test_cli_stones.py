@@ -81,6 +81,8 @@ def test_stones_benchmark_writes_tables_per_setting(tmp_path: Path):
     rows = [json.loads(line) for line in (tmp_path / "r" / "trials.jsonl").read_text().splitlines()]
     assert len(rows) == 4 and len({r["seed"] for r in rows}) == 4
     assert "success_rate" in (tmp_path / "r" / "summary.md").read_text()
+    assert "mpc_ms_per_solve" in (tmp_path / "r" / "timing.md").read_text()
+    assert all(r["tree_s"] >= 0 and r["pruning_s"] > 0 for r in rows)
 
 
 @pytest.mark.parametrize("simulator", ["pybullet", "mujoco"])
