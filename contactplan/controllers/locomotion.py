@@ -313,7 +313,9 @@ class JumpMPCExecutor:
         ground = float(stance[:, 2].mean())
         q = robot.standing_configuration(base_xy=tuple(stance[:, :2].mean(axis=0)), ground_z=ground)
         q = q.copy()
-        q[7:] = robot.inverse_kinematics(q[:7], stance)
+        # From the standing posture, not from the last IK answer: after a failed run that answer can be a
+        # folded leg, and every later run would start on that branch.
+        q[7:] = robot.inverse_kinematics(q[:7], stance, q0=q[7:])
         return q, np.zeros(robot.model.nv)
 
     def _stones_under(self, terrain: Any, feet: np.ndarray) -> list[int | None]:

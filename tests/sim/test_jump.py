@@ -86,3 +86,15 @@ def test_jump_into_a_gap_fails(check: PhysicsCheck, terrain) -> None:
     assert not result.success
     assert result.reason in ("non-foot contact", "foot below stones", "fell", "timeout")
     assert result.stances_reached <= 3  # it never stands on the stance over the gap
+
+
+def test_a_failed_run_leaves_nothing_behind(check: PhysicsCheck, terrain) -> None:
+    # Checks run one after another on one robot and simulator: a run that ends in a fall must not change
+    # the next one (the IK once kept the fallen robot's folded legs as the next run's starting posture).
+    jumps = _walk(terrain.start, [ROW, ROW])
+    fresh = check.check(terrain, jumps, CentroidalADMM())
+    gap = dataclasses.replace(terrain, removed=np.array([jumps[3][0]]))
+    assert not check.check(gap, jumps, CentroidalADMM()).success
+    again = check.check(terrain, jumps, CentroidalADMM())
+    assert fresh.success and again.success
+    np.testing.assert_allclose(again.base[:, 1:], fresh.base[:, 1:], atol=1e-6)
