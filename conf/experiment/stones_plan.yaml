@@ -16,8 +16,8 @@ searcher:
   time_limit_s: 300.0
   rollout_depth: 1
   unvisited: greedy
-  # ~170 stances per node: the mean backup goes breadth first (README "Results"); max with c = 0.05
-  # found a goal-reaching plan on 10/10 maps in 0.3-3.5 s, mean with c = 0.5 on 9/10 in up to 20 s.
-  backup: max
-  exploration: 0.05
+  # UCB with the mean backup, c = 0.5: 17/20 (alpha 0) and 18/20 (randomised) maps executed, against
+  # 15/20 and 16/20 with `backup: max, exploration: 0.05` (README "Results").
+  backup: mean
+  exploration: 0.5
   max_iterations: 10000000  # the budget (dynamic checks) and the time limit decide
