@@ -48,10 +48,10 @@ class MCTS:
 
     ``backup: mean`` scores a child by the mean of the values backed up through it (eq. 1);
     ``backup: max`` by the max over its visited children, recursively (a leaf: its rollout value), so
-    that a checked plan that failed lowers its prefixes. Max suits wide, deterministic single-agent trees
-    such as the stepping stones (about 170 children per node): there, expanding a good child averages in
-    its many poor children, its mean falls below that of its unexpanded siblings, and the mean-backup
-    search goes breadth first.
+    that a checked plan that failed lowers its prefixes. On wide trees (the stepping stones, about 170
+    children per node) the mean backup tends to go breadth first: expanding a good child averages in its
+    many poor children. Max reaches a goal-reaching plan sooner there, but after a plan fails its check it
+    stays near it; with the physics check the mean found more plans (README "Results").
     """
 
     def __init__(
