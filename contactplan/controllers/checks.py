@@ -74,12 +74,10 @@ class PhysicsCheck:
             acceleration_feedforward=acceleration_feedforward,
             landing_blend=landing_blend,
         )
-        self.robot = robot
-        self.frame_every_s = 0.0
 
     def check(self, terrain: Any, jumps: list[tuple[int, int, int, int]], solver: Any) -> Any:
         """Execute ``jumps`` on ``terrain``; the result has ``feasible``, ``score`` and ``time_s``."""
-        return self.executor.run(terrain, jumps, solver, frame_every_s=self.frame_every_s)
+        return self.executor.run(terrain, jumps, solver)
 
 
 @dataclass
@@ -105,16 +103,16 @@ class CentroidalCheck:
     """A plan is feasible when the centroidal ADMM finds forces for the whole jump sequence at once.
 
     Much cheaper than :class:`PhysicsCheck` (no simulation), and weaker: it ignores the legs' kinematics
-    and the whole-body tracking. Used for fast ablations and as the ``centroidal`` section of plan files.
+    and the whole-body tracking. Used for fast ablations; plan files carry the same whole-plan solution.
 
     Args:
-        robot: Solo12 (for its mass and standing CoM height); None uses ``mass``.
+        robot: Solo12 (for its mass); None uses ``mass``.
         gait: the jump gait parameters.
         mass: kg, used when no robot is given.
     """
 
     def __init__(
-        self, *, robot: Any = None, simulator: Any = None, gait: dict | None = None, mass: float = 2.98
+        self, *, robot: Any = None, simulator: Any = None, gait: dict | None = None, mass: float = 2.5
     ) -> None:
         del simulator  # accepted so that every checker builds from the same dependencies
         if mass <= 0:
@@ -127,10 +125,9 @@ class CentroidalCheck:
     ) -> CentroidalCheckResult:
         t0 = time.perf_counter()
         footholds = terrain.stones[np.asarray(jumps, dtype=int)]
-        centre = footholds[0].mean(axis=0)
-        x0 = np.zeros(9)
-        x0[:3] = centre + np.array([0.0, 0.0, self.gait.com_height])
-        sol = self.gait.plan_centroidal(footholds, x0=x0, mass=self.mass, solver=solver)
+        sol = self.gait.plan_centroidal(
+            footholds, x0=self.gait.rest_state(footholds), mass=self.mass, solver=solver
+        )
         tol = float(getattr(solver, "tol", 1e-3))
         viol = float(sol.dynamics_violation) if np.isfinite(sol.dynamics_violation) else np.inf
         return CentroidalCheckResult(

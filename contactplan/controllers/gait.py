@@ -282,6 +282,13 @@ class JumpGait:
             gravity=gravity,
         )
 
+    def rest_state(self, footholds) -> np.ndarray:
+        """(9,) centroidal state at rest, the CoM ``com_height`` above the centre of the first stance."""
+        footholds = self._check_footholds(footholds)
+        x0 = np.zeros(9)
+        x0[:3] = footholds[0].mean(axis=0) + np.array([0.0, 0.0, self.com_height])
+        return x0
+
     def plan_problem(self, footholds, *, x0: np.ndarray, mass: float) -> CentroidalProblem:
         """The problem of the whole plan from t = 0: every stance and flight, then the last stance held for
         one period (K = S · period / knot_dt knots)."""

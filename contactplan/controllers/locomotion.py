@@ -261,7 +261,6 @@ class JumpMPCExecutor:
             if step % self.check_steps:
                 continue
             # The success test of SPEC.md, every check_period.
-            pin.framesForwardKinematics(model, data, q)
             feet_now = robot.foot_positions(q)
             if any(c.foot is None for c in sim.contacts()):
                 reason = "non-foot contact"

@@ -17,10 +17,9 @@ from contactplan.jobs.manipulation import (
     load_task_file,
     plan_task,
     summarise,
-    task_seed,
     timing_summary,
-    write_table,
 )
+from contactplan.jobs.trials import task_seed, write_table
 from contactplan.problems.cube.motion import check_primitives
 from contactplan.registry import JOBS
 

@@ -14,16 +14,8 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from contactplan.jobs.manipulation import (
-    SUMMARY_COLUMNS,
-    Components,
-    build_components,
-    markdown_table,
-    plan_task,
-    summarise,
-    task_seed,
-    write_table,
-)
+from contactplan.jobs.manipulation import SUMMARY_COLUMNS, Components, build_components, plan_task, summarise
+from contactplan.jobs.trials import markdown_table, task_seed, write_table
 from contactplan.problems.cube.motion import check_primitives
 from contactplan.registry import JOBS
 

@@ -19,7 +19,7 @@ from contactplan.jobs.compare import (
     table_metrics,
     write_comparison,
 )
-from contactplan.jobs.manipulation import markdown_table, write_table
+from contactplan.jobs.trials import markdown_table, write_table
 from contactplan.registry import JOBS
 
 log = logging.getLogger(__name__)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import logging
 from dataclasses import dataclass
@@ -46,11 +45,6 @@ def build_components(cfg: DictConfig, *, method: Any = None, problem: Any = None
     model = MODELS.build(nodes.model) if nodes.get("model") else None
     searcher = SEARCHERS.build(nodes.searcher, model=model)
     return Components(problem, searcher, solver, planner=f"{nodes.searcher.name}+{nodes.solver.name}")
-
-
-def task_seed(seed: int, group: int, trial: int) -> np.random.SeedSequence:
-    """The seed of trial ``trial`` of task group ``group``: every draw of a run follows from ``seed``."""
-    return np.random.SeedSequence([int(seed), int(group), int(trial)])
 
 
 def load_task_file(path: str | Path, problem: Any) -> list[CubeTask]:
@@ -247,31 +241,3 @@ def timing_summary(name: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
         **{k: med(k) for k in phases},
         "solver_other_s": float(np.median(other)),
     }
-
-
-def write_table(rows: list[dict[str, Any]], columns: list[str], path_stem: Path) -> str:
-    """Write rows as ``<stem>.csv`` and ``<stem>.md``; return the Markdown."""
-    path_stem.parent.mkdir(parents=True, exist_ok=True)
-    with open(path_stem.with_suffix(".csv"), "w", newline="") as fh:
-        writer = csv.DictWriter(fh, fieldnames=columns, extrasaction="ignore")
-        writer.writeheader()
-        writer.writerows(rows)
-    md = markdown_table(rows, columns)
-    path_stem.with_suffix(".md").write_text(md)
-    return md
-
-
-def markdown_table(rows: list[dict[str, Any]], columns: list[str]) -> str:
-    """Rows as a Markdown table of ``columns`` (floats to 4 significant digits, NaN as '—')."""
-    md = "| " + " | ".join(columns) + " |\n|" + "---|" * len(columns) + "\n"
-    for row in rows:
-        md += "| " + " | ".join(_fmt(row.get(c, "")) for c in columns) + " |\n"
-    return md
-
-
-def _fmt(value: Any) -> str:
-    if isinstance(value, float):
-        if np.isnan(value):
-            return "—"
-        return f"{value:.4g}" if abs(value) >= 1e-3 or value == 0 else f"{value:.2e}"
-    return str(value)

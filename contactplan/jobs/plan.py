@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from contactplan.jobs.manipulation import build_components, load_task_file, plan_task, task_seed, write_table
+from contactplan.jobs.manipulation import build_components, load_task_file, plan_task
+from contactplan.jobs.trials import task_seed, write_table
 from contactplan.registry import JOBS
 
 log = logging.getLogger(__name__)

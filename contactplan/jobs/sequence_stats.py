@@ -9,7 +9,8 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from contactplan.jobs.manipulation import build_components, task_seed, write_table
+from contactplan.jobs.manipulation import build_components
+from contactplan.jobs.trials import task_seed, write_table
 from contactplan.problems.cube.motion import check_primitives
 from contactplan.registry import JOBS
 

@@ -12,7 +12,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from contactplan.jobs.manipulation import task_seed, write_table
+from contactplan.jobs.trials import task_seed, write_table
 from contactplan.plan import check_stepping_stones_plan, save_plan
 from contactplan.problems.stepping_stones.problem import plan_json
 from contactplan.registry import CHECKERS, JOBS, PROBLEMS, ROBOTS, SEARCHERS, SIMULATORS, SOLVERS
@@ -53,9 +53,7 @@ def build_locomotion(cfg: DictConfig, problem_overrides: dict | None = None) -> 
     )
 
 
-def plan_stones_task(
-    task: Any, comp: LocomotionComponents, rng: np.random.Generator, cfg: DictConfig
-) -> tuple[dict, dict]:
+def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Generator) -> tuple[dict, dict]:
     """Search one map; return (a table row, the plan dict in the stepping-stone format, or {} when none)."""
     t0 = time.perf_counter()
     result = comp.searcher.search(task, comp.solver, rng=rng)
@@ -155,9 +153,7 @@ def _centroidal_section(comp: LocomotionComponents, task: Any, jumps: list) -> d
 
     gait = comp.checker.gait
     footholds = task.terrain.stones[np.asarray(jumps, dtype=int)]
-    x0 = np.zeros(9)
-    x0[:3] = footholds[0].mean(axis=0) + np.array([0.0, 0.0, gait.com_height])
-    problem = gait.plan_problem(footholds, x0=x0, mass=float(comp.robot.mass))
+    problem = gait.plan_problem(footholds, x0=gait.rest_state(footholds), mass=float(comp.robot.mass))
     sol = comp.solver.solve(problem)
     if not sol.converged:
         log.warning(
@@ -218,7 +214,7 @@ def stones_plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str,
     task = _task(cfg, comp, task_seed(cfg.seed, 0, 0), int(cfg.seed))
     rng = np.random.default_rng(task_seed(cfg.seed, 1, 0))
     log.info("map seed %s: start %s, goal %s", task.terrain.seed, task.terrain.start, task.terrain.goal)
-    row, plan = plan_stones_task(task, comp, rng, cfg)
+    row, plan = plan_stones_task(task, comp, rng)
     write_table([row], PLAN_COLUMNS, run_dir / "plan")
     plot_terrain(
         task.terrain, run_dir / "terrain.png", jumps=plan.get("jumps"), title=f"map seed {task.terrain.seed}"
@@ -260,20 +256,7 @@ def _frame_strip(comp: LocomotionComponents, task: Any, jumps: list, path: Path,
     save_frame_strip(result.frames, path)
 
 
-TRIAL_COLUMNS = [
-    "setting",
-    "trial",
-    "seed",
-    "status",
-    "found",
-    "exec_success",
-    "valid",
-    "time_s",
-    "checks",
-    "jumps",
-    "reason",
-    "peak_torque_Nm",
-]
+TRIAL_COLUMNS = ["setting", "trial", *PLAN_COLUMNS]
 SUMMARY_COLUMNS = [
     "setting",
     "maps",
@@ -315,9 +298,8 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
         for t in range(trials):
             seq = task_seed(cfg.seed, g, t)
             task = comp.problem.sample_task(np.random.default_rng(seq), seed=int(seq.generate_state(1)[0]))
-            row, plan = plan_stones_task(
-                task, comp, np.random.default_rng(task_seed(cfg.seed, 1000 + g, t)), cfg
-            )
+            rng = np.random.default_rng(task_seed(cfg.seed, 1000 + g, t))
+            row, plan = plan_stones_task(task, comp, rng)
             row.update(setting=setting, trial=t)
             if plan:
                 save_plan(plan, run_dir / "plans" / setting / f"trial_{t:03d}.json")
