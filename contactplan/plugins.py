@@ -12,10 +12,11 @@ ENTRY_POINT_GROUP = "contactplan.plugins"
 
 # Importing a module registers its components; each must import (a typo here is an error, not a skip).
 BUILTIN_MODULES: list[str] = [
-    "contactplan.loggers",
+    "contactplan.loggers.none",
+    "contactplan.loggers.wandb_logger",
     "contactplan.problems.cube.problem",
     "contactplan.problems.stepping_stones.problem",
-    "contactplan.robots.fingers",
+    "contactplan.robots.two_fingers",
     "contactplan.robots.solo12",
     "contactplan.simulators.pybullet_sim",
     "contactplan.simulators.mujoco_sim",
@@ -24,11 +25,13 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.solvers.object_admm",
     "contactplan.solvers.miqp",
     "contactplan.solvers.centroidal_admm",
-    "contactplan.controllers.checks",
+    "contactplan.checkers.physics",
+    "contactplan.checkers.centroidal",
     "contactplan.jobs.plan",
     "contactplan.jobs.benchmark",
     "contactplan.jobs.sequence_stats",
-    "contactplan.jobs.stepping_stones",
+    "contactplan.jobs.stones_plan",
+    "contactplan.jobs.stones_benchmark",
     "contactplan.jobs.compare",
     "contactplan.jobs.gather",
 ]

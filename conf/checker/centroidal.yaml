@@ -1,4 +1,4 @@
-# Offline check: the centroidal ADMM on the whole plan at once, no physics (controllers/checks.py).
+# Offline check: the centroidal ADMM on the whole plan at once, no physics (checkers/).
 defaults:
   - /gait@gait: jump
   - _self_

@@ -1,4 +1,4 @@
-# The paper's dynamic check: execute the plan on Solo12 in the simulator (controllers/checks.py PhysicsCheck):
+# The paper's dynamic check: execute the plan on Solo12 in the simulator (checkers/ PhysicsCheck):
 # jump-gait MPC on the centroidal ADMM (the `solver` group), whole-body control, 1 kHz.
 defaults:
   - /gait@gait: jump

@@ -1,4 +1,4 @@
-# Two FingerPro fingers facing each other across the cube workspace (contactplan/robots/fingers.py).
+# Two FingerPro fingers facing each other across the cube workspace (contactplan/robots/two_fingers.py).
 name: two_fingers
 # World position (m) of each finger's finger_base_link (on its first joint's axis), and its yaw (deg).
 # Finger 0 (yaw 0) works from +y, finger 1 (yaw 180) from -y.

@@ -54,7 +54,7 @@ def test_importing_contactplan_imports_no_heavy_package():
     code = textwrap.dedent(
         f"""
         import sys
-        import contactplan, contactplan.registry, contactplan.plugins, contactplan.loggers
+        import contactplan, contactplan.registry, contactplan.plugins, contactplan.loggers.none
         import contactplan.__main__, contactplan.problems.base
         import hydra_plugins.contactplan_searchpath.searchpath
         print(sorted(m for m in {HEAVY!r} if m in sys.modules))

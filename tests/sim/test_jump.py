@@ -10,7 +10,7 @@ import pytest
 
 import contactplan.simulators.mujoco_sim  # noqa: F401  (registers "mujoco")
 import contactplan.simulators.pybullet_sim  # noqa: F401  (registers "pybullet")
-from contactplan.controllers.checks import PhysicsCheck
+from contactplan.checkers.physics import PhysicsCheck
 from contactplan.controllers.gait import GRAVITY
 from contactplan.problems.stepping_stones.terrain import generate_terrain
 from contactplan.registry import SIMULATORS

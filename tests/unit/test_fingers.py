@@ -9,7 +9,7 @@ import pytest
 
 from contactplan.geometry import quat_to_matrix
 from contactplan.robots import assets
-from contactplan.robots.fingers import TIP_FRAME, TwoFingerPlatform
+from contactplan.robots.two_fingers import TIP_FRAME, TwoFingerPlatform
 
 HALF = np.full(3, 0.05)  # the 0.1 m cube
 # Surface centres in the object frame: 0 +x, 1 -x, 2 +y, 3 -y, 4 top (+z).

@@ -24,12 +24,14 @@ def test_load_all_registers_builtins_and_is_idempotent():
 
 
 def test_builtin_list_names_the_loggers_and_the_planning_modules():
-    assert "contactplan.loggers" in plugins.BUILTIN_MODULES
+    assert "contactplan.loggers.none" in plugins.BUILTIN_MODULES
     assert all(m.startswith("contactplan.") for m in plugins.BUILTIN_MODULES)
 
 
 def test_a_builtin_that_does_not_exist_is_an_error(monkeypatch):
-    monkeypatch.setattr(plugins, "BUILTIN_MODULES", ["contactplan.no_such_module", "contactplan.loggers"])
+    monkeypatch.setattr(
+        plugins, "BUILTIN_MODULES", ["contactplan.no_such_module", "contactplan.loggers.none"]
+    )
     with pytest.raises(ModuleNotFoundError, match="contactplan.no_such_module"):
         plugins.load_all(force=True)
 

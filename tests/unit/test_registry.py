@@ -77,3 +77,26 @@ def test_all_registries_are_keyed_by_kind():
     kinds = {"problem", "searcher", "solver", "simulator", "model", "job", "logger", "robot", "checker"}
     assert set(ALL_REGISTRIES) == kinds
     assert all(kind == reg.kind for kind, reg in ALL_REGISTRIES.items())
+
+
+# Suffixes that keep a module from shadowing the third-party package of the same name (mujoco, wandb).
+NAME_SUFFIXES = {"simulator": "_sim", "logger": "_logger"}
+
+
+def test_every_component_lives_in_the_file_named_as_its_key():
+    """Name = place: ``@SOLVERS.register("object_admm")`` is in ``.../object_admm.py`` (plugins too); a
+    problem is a package named as its key; simulators and loggers may add their suffix."""
+    import inspect
+    from pathlib import Path
+
+    from contactplan import plugins
+
+    plugins.load_all()
+    misplaced = []
+    for kind, registry in ALL_REGISTRIES.items():
+        for name in registry.names():
+            path = Path(inspect.getfile(registry.get(name)))
+            allowed = {name, name + NAME_SUFFIXES.get(kind, "\0")}
+            if path.stem not in allowed and not (path.stem == kind and path.parent.name == name):
+                misplaced.append(f"{kind} '{name}' in {path.parent.name}/{path.name}")
+    assert not misplaced, misplaced

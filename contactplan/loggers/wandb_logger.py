@@ -1,4 +1,4 @@
-"""Experiment loggers: ``none`` (metrics.json only) and ``wandb`` (offline by default)."""
+"""Logger ``wandb``: a Weights & Biases run in the run directory, offline by default."""
 
 from __future__ import annotations
 
@@ -13,35 +13,6 @@ from contactplan.registry import LOGGERS
 log = logging.getLogger(__name__)
 
 WANDB_MODES = ("offline", "online", "disabled")
-
-
-@LOGGERS.register("none")
-class NullLogger:
-    """A logger that records nothing (the job's metrics still go to ``metrics.json``).
-
-    Args:
-        run_dir: the run directory.
-        config: the resolved run config as a plain dict.
-    """
-
-    def __init__(self, *, run_dir: Path, config: dict, **options: Any) -> None:
-        if options:
-            raise TypeError(f"logger 'none' takes no options, got: {', '.join(sorted(options))}")
-        self.run_dir = Path(run_dir)
-        self.config = config
-        self.metrics: dict[str, float] = {}
-
-    def log_metrics(self, metrics: dict[str, float], step: int | None = None) -> None:
-        self.metrics.update(metrics)
-
-    def log_table(self, key: str, columns: list[str], rows: list[list]) -> None:
-        pass
-
-    def log_image(self, key: str, path: str | os.PathLike) -> None:
-        pass
-
-    def finish(self) -> None:
-        pass
 
 
 @LOGGERS.register("wandb")

@@ -1,0 +1,1 @@
+"""Dynamic checks of a stepping-stone contact plan, one registered checker per module."""

@@ -1,0 +1,184 @@
+"""What the stepping-stone jobs share: building the components, planning one map, the plan's sections."""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from contactplan.plan import check_stepping_stones_plan
+from contactplan.problems.stepping_stones.problem import plan_json
+from contactplan.registry import CHECKERS, PROBLEMS, ROBOTS, SEARCHERS, SIMULATORS, SOLVERS
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class LocomotionComponents:
+    robot: Any
+    simulator: Any
+    checker: Any
+    problem: Any
+    searcher: Any
+    solver: Any
+    planner: str
+    simulator_name: str | None
+
+
+def build_locomotion(cfg: DictConfig, problem_overrides: dict | None = None) -> LocomotionComponents:
+    """Robot, simulator, dynamic checker, problem, solver and searcher from their config groups."""
+    robot = ROBOTS.build(cfg.robot)
+    simulator = SIMULATORS.build(cfg.simulator) if cfg.get("simulator") is not None else None
+    checker = CHECKERS.build(cfg.checker, robot=robot, simulator=simulator)
+    problem_cfg = OmegaConf.merge(cfg.problem, problem_overrides or {})
+    problem = PROBLEMS.build(problem_cfg, robot=robot, checker=checker)
+    solver = SOLVERS.build(cfg.solver)
+    searcher = SEARCHERS.build(cfg.searcher, model=None)
+    return LocomotionComponents(
+        robot,
+        simulator,
+        checker,
+        problem,
+        searcher,
+        solver,
+        planner=f"{cfg.searcher.name}+{cfg.solver.name}",
+        simulator_name=cfg.simulator.name if cfg.get("simulator") is not None else None,
+    )
+
+
+def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Generator) -> tuple[dict, dict]:
+    """Search one map; return (a table row, the plan dict in the stepping-stone format, or {} when none)."""
+    t0 = time.perf_counter()
+    result = comp.searcher.search(task, comp.solver, rng=rng)
+    row: dict[str, Any] = {
+        "seed": task.terrain.seed,
+        "status": result.status,
+        "time_s": result.time_s,
+        "checks": result.n_checks,
+        "iterations": result.n_iterations,
+        "check_time_s": result.stats.get("check_time_s", float("nan")),
+    }
+    row.update(_time_split(task.timing, result.time_s))
+    ev = result.evaluation
+    if result.state is None or ev is None or not task.at_goal(result.state):
+        row.update(found=False, exec_success=None, valid=False, jumps=0, reason="no plan at the goal")
+        return row, {}
+    jumps = task.jump_list(result.state)
+    execution = ev.solution
+    centroidal = _centroidal_section(comp, task, jumps)
+    plan = plan_json(
+        task,
+        jumps,
+        centroidal=centroidal,
+        execution=_execution_section(execution, comp) if hasattr(execution, "base") else None,
+        reported={
+            "found": result.status == "found",
+            "solve_time_s": result.time_s,
+            "dynamic_checks": result.n_checks,
+            "planner": comp.planner,
+            "status": result.status,
+            "dynamics_residual": float(centroidal["dynamics_residual"]),
+        },
+        robot_mass=float(comp.robot.mass),
+        gait=_gait_section(comp.checker.gait),
+    )
+    violations = check_stepping_stones_plan(plan, dynamics_tol=float(comp.solver.tol))
+    if violations and result.status == "found":
+        log.warning(
+            "plan of map seed %s breaks the plan format: %s", task.terrain.seed, "; ".join(violations[:5])
+        )
+    row.update(
+        found=result.status == "found",
+        # Only a physics check executes the plan; the centroidal check has no execution to report.
+        exec_success=bool(execution.success) if hasattr(execution, "base") else None,
+        valid=not violations,
+        jumps=len(jumps) - 1,
+        reason=getattr(execution, "reason", ""),
+        peak_torque_Nm=getattr(execution, "peak_torque", float("nan")),
+        total_time_s=time.perf_counter() - t0,
+        violations="; ".join(violations[:3]),
+    )
+    return row, plan
+
+
+TIMING_COLUMNS = [
+    "setting",
+    "time_median_s",
+    "tree_s",
+    "pruning_s",
+    "sim_s",
+    "mpc_s",
+    "wbc_s",
+    "mpc_ms_per_solve",
+]
+
+
+def _time_split(timing: dict[str, float], total: float) -> dict[str, float]:
+    """Where one search's time went, s: the tree (selection, rollouts, backups), the pruning of expansions,
+    and inside the physics checks the simulator steps, the MPC solves and the whole-body controller."""
+    check = timing.get("checker_s", 0.0)
+    replans = timing.get("checker_replans", 0.0)
+    return {
+        "tree_s": total - check - timing.get("pruning_s", 0.0),
+        "pruning_s": timing.get("pruning_s", 0.0),
+        "sim_s": timing.get("checker_sim_s", 0.0),
+        "mpc_s": timing.get("checker_mpc_s", 0.0),
+        "wbc_s": timing.get("checker_wbc_s", 0.0),
+        "mpc_ms_per_solve": 1e3 * timing.get("checker_mpc_s", 0.0) / replans if replans else float("nan"),
+    }
+
+
+def _gait_section(gait: Any) -> dict:
+    return {
+        "name": "jump",
+        "period": gait.period,
+        "stance_fraction": gait.stance_fraction,
+        "knot_dt": gait.knot_dt,
+        "mu": gait.mu,
+        "com_height": gait.com_height,
+        "swing_height": gait.swing_height,
+    }
+
+
+def _centroidal_section(comp: LocomotionComponents, task: Any, jumps: list) -> dict:
+    """The whole plan's centroidal solution in the plan format (knots every gait.knot_dt), from rest."""
+    from contactplan.solvers.centroidal_admm import plan_section
+
+    gait = comp.checker.gait
+    footholds = task.terrain.stones[np.asarray(jumps, dtype=int)]
+    problem = gait.plan_problem(footholds, x0=gait.rest_state(footholds), mass=float(comp.robot.mass))
+    sol = comp.solver.solve(problem)
+    if not sol.converged:
+        log.warning(
+            "the whole-plan centroidal solve did not converge (violation %.2e)", sol.dynamics_violation
+        )
+    out = plan_section(problem, sol)
+    out["dynamics_residual"] = float(sol.dynamics_violation)
+    out["converged"] = bool(sol.converged)
+    return out
+
+
+def _execution_section(execution: Any, comp: LocomotionComponents) -> dict:
+    return {
+        "simulator": comp.simulator_name,
+        "dt": comp.simulator.dt,
+        "success": bool(execution.success),
+        "duration_s": float(execution.duration_s),
+        "base": np.asarray(execution.base).tolist(),
+        "final_feet_stones": list(execution.final_feet_stones),
+        "reason": execution.reason,
+        "peak_torque_Nm": float(execution.peak_torque),
+        "stats": {k: float(v) for k, v in execution.stats.items()},
+    }
+
+
+def load_or_sample_task(
+    cfg: DictConfig, comp: LocomotionComponents, seq: np.random.SeedSequence, seed: int
+) -> Any:
+    if cfg.get("task_file"):
+        return comp.problem.load_task(cfg.task_file)
+    return comp.problem.sample_task(np.random.default_rng(seq), seed=seed)

@@ -1,0 +1,117 @@
+"""Job ``stones_benchmark``: seeded stepping-stone maps per setting, searched and executed; tables."""
+
+from __future__ import annotations
+
+import json
+import logging
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from contactplan.jobs.locomotion import TIMING_COLUMNS, build_locomotion, plan_stones_task
+from contactplan.jobs.stones_plan import PLAN_COLUMNS
+from contactplan.jobs.trials import task_seed, write_table
+from contactplan.plan import save_plan
+from contactplan.registry import JOBS
+
+log = logging.getLogger(__name__)
+
+
+TRIAL_COLUMNS = ["setting", "trial", *PLAN_COLUMNS]
+SUMMARY_COLUMNS = [
+    "setting",
+    "maps",
+    "success_rate",
+    "time_median_s",
+    "time_worst_s",
+    "checks_median",
+    "checks_worst",
+    "jumps_median",
+    "peak_torque_worst_Nm",
+]
+
+
+@JOBS.register("stones_benchmark")
+def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
+    """``trials`` seeded maps per setting of ``job.settings`` (problem overrides, e.g. α): search + execution.
+
+    Map t of setting g is drawn from SeedSequence([seed, g, t]). Writes ``trials.{csv,md,jsonl}``,
+    ``summary.{csv,md}``, ``timing.{csv,md}`` (where the time goes) and ``plans/<setting>/trial_XXX.json``.
+    Metrics per setting S:
+    ``S/success_rate``, ``S/time_median_s``, ``S/time_worst_s``, ``S/checks_median``, ``S/checks_worst``.
+    """
+    trials = int(cfg.trials)
+    if trials < 1:
+        raise ValueError(f"trials must be >= 1, got {trials}")
+    settings = OmegaConf.to_container(cfg.job.settings, resolve=True)
+    if not isinstance(settings, dict) or not settings:
+        raise ValueError(
+            "job.settings must map setting names to problem overrides, e.g. {alpha0: {alpha_xy: 0}}"
+        )
+    rows: list[dict[str, Any]] = []
+    summary: list[dict[str, Any]] = []
+    metrics: dict[str, float] = {}
+    jsonl = run_dir / "trials.jsonl"
+    jsonl.parent.mkdir(parents=True, exist_ok=True)
+    for g, (setting, overrides) in enumerate(settings.items()):
+        comp = build_locomotion(cfg, overrides or {})
+        group: list[dict[str, Any]] = []
+        for t in range(trials):
+            seq = task_seed(cfg.seed, g, t)
+            task = comp.problem.sample_task(np.random.default_rng(seq), seed=int(seq.generate_state(1)[0]))
+            rng = np.random.default_rng(task_seed(cfg.seed, 1000 + g, t))
+            row, plan = plan_stones_task(task, comp, rng)
+            row.update(setting=setting, trial=t)
+            if plan:
+                save_plan(plan, run_dir / "plans" / setting / f"trial_{t:03d}.json")
+            with open(jsonl, "a") as fh:
+                fh.write(json.dumps(row, default=float) + "\n")
+            log.info(
+                "%s map %d: %s in %.2f s, %d checks, execution %s",
+                setting,
+                t,
+                row["status"],
+                row["time_s"],
+                row["checks"],
+                row.get("reason", ""),
+            )
+            group.append(row)
+        rows += group
+        s = _summary(setting, group)
+        summary.append(s)
+        metrics.update({f"{setting}/{k}": float(v) for k, v in s.items() if k != "setting"})
+    write_table(rows, TRIAL_COLUMNS, run_dir / "trials")
+    md = write_table(summary, SUMMARY_COLUMNS, run_dir / "summary")
+    timing = [_timing_summary(name, [r for r in rows if r["setting"] == name]) for name in settings]
+    write_table(timing, TIMING_COLUMNS, run_dir / "timing")
+    log.info("summary\n%s", md)
+    return metrics
+
+
+def _timing_summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Medians over the maps of a setting of the per-search time split (s; MPC: ms per solve)."""
+    out: dict[str, Any] = {"setting": setting, "time_median_s": float(np.median([r["time_s"] for r in rows]))}
+    for key in TIMING_COLUMNS[2:]:
+        out[key] = float(np.nanmedian([r[key] for r in rows]))
+    return out
+
+
+def _summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """Success = a feasible plan found (with the physics checker: executed to the goal); times and checks
+    over all maps."""
+    times = np.array([r["time_s"] for r in rows])
+    checks = np.array([r["checks"] for r in rows])
+    ok = [r for r in rows if r["found"]]
+    return {
+        "setting": setting,
+        "maps": len(rows),
+        "success_rate": len(ok) / len(rows),
+        "time_median_s": float(np.median(times)),
+        "time_worst_s": float(times.max()),
+        "checks_median": float(np.median(checks)),
+        "checks_worst": float(checks.max()),
+        "jumps_median": float(np.median([r["jumps"] for r in ok])) if ok else float("nan"),
+        "peak_torque_worst_Nm": float(max((r.get("peak_torque_Nm", np.nan) for r in ok), default=np.nan)),
+    }

@@ -1,0 +1,1 @@
+"""Experiment loggers, one registered logger per module: ``none`` and ``wandb`` (offline by default)."""
