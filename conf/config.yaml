@@ -1,19 +1,15 @@
 # The root config. Groups select one option each; experiments (+experiment=NAME) and sweeps (+sweep=NAME)
-# are deltas on top of this file and are not listed here.
+# are deltas on top of this file and are not listed here. The run's own keys (name, seed, trials,
+# task_file, threads) and their defaults are RunConfig in contactplan/config.py.
 defaults:
+  - /schema@_here_: run
   - job: plan
   - problem: cube
   - robot: two_fingers
-  - searcher: mcts
-  - solver: object_admm
+  - method: mcts_u
   - logger: none
   - override hydra/help: contactplan
   - _self_
-
-name: default
-seed: 0
-trials: 1
-task_file: null
 
 hydra:
   job:

@@ -15,6 +15,7 @@ from hydra.core.hydra_config import HydraConfig
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from contactplan.config import ConfigError
 from contactplan.plugins import PluginError
 
 log = logging.getLogger("contactplan")
@@ -23,6 +24,7 @@ log = logging.getLogger("contactplan")
 # keys (TypeError), impossible values (ValueError), missing or mistyped keys (OmegaConf errors), and a
 # plugin that does not load.
 CONFIG_ERRORS: tuple[type[BaseException], ...] = (
+    ConfigError,
     KeyError,
     ValueError,
     TypeError,
@@ -31,23 +33,33 @@ CONFIG_ERRORS: tuple[type[BaseException], ...] = (
 )
 
 
-def run(cfg: DictConfig, *, run_dir: Path) -> float | None:
-    """Load the plugins, build the logger, run the job named by ``cfg.job.name`` and write ``metrics.json``.
+def run(cfg: DictConfig, *, run_dir: Path, overrides: list[str] | None = None) -> float | None:
+    """Check the config, load the plugins, build the logger, run the job named by ``cfg.job.name`` and
+    write ``metrics.json``.
+
+    Args:
+        cfg: the composed run config.
+        run_dir: the run directory.
+        overrides: the command line's overrides (``key=value``), to refuse keys the job does not read.
 
     Returns:
         The metric named by ``cfg.job.objective`` (the sweep objective), or None when it is not set.
     """
     from contactplan import plugins
+    from contactplan.config import check_run_config
     from contactplan.registry import JOBS, LOGGERS
+    from contactplan.threads import limit_threads
 
     plugins.load_all()
+    check_run_config(cfg, overrides=overrides)  # every key and value, before anything runs
+    limit_threads(int(cfg.threads))
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     config: dict[str, Any] = OmegaConf.to_container(cfg, resolve=True)  # type: ignore[assignment]
     (run_dir / "config.yaml").write_text(OmegaConf.to_yaml(config))
     job_name = cfg.job.name
     job = JOBS.get(job_name)  # an unknown job fails before any logger starts
-    logger = LOGGERS.build(cfg.logger, run_dir=run_dir, config=config)
+    logger = LOGGERS.build(cfg.logger, path="logger", run_dir=run_dir, config=config)
     try:
         log.info("job %s, run directory %s", job_name, run_dir)
         raw = job(cfg, run_dir=run_dir, logger=logger)
@@ -87,7 +99,7 @@ def _one_line(err: BaseException) -> str:
     text = " ".join(text.split())
     where = ""
     frames = traceback.extract_tb(err.__traceback__)
-    if frames:
+    if frames and not isinstance(err, ConfigError):  # a config error names its key; no place in the code
         last = frames[-1]
         where = f" [{'/'.join(Path(last.filename).parts[-2:])}:{last.lineno}]"
     return f"contactplan: error: {type(err).__name__}: {text}{where}"
@@ -103,11 +115,12 @@ def _log_to_files(message: str, err: BaseException) -> None:
             handler.handle(record)
 
 
-@hydra.main(version_base="1.3", config_path="../conf", config_name="config")
+@hydra.main(version_base="1.3", config_path="pkg://contactplan.conf", config_name="config")
 def main(cfg: DictConfig) -> float | None:
-    run_dir = Path(HydraConfig.get().runtime.output_dir)
+    hydra_cfg = HydraConfig.get()
+    run_dir = Path(hydra_cfg.runtime.output_dir)
     try:
-        return run(cfg, run_dir=run_dir)
+        return run(cfg, run_dir=run_dir, overrides=list(hydra_cfg.overrides.task))
     except CONFIG_ERRORS as err:
         if os.environ.get("HYDRA_FULL_ERROR") == "1":
             raise
@@ -118,7 +131,20 @@ def main(cfg: DictConfig) -> float | None:
 
 
 def cli() -> None:
-    """Entry point of the ``contactplan`` console script."""
+    """Entry point of ``python -m contactplan`` and of the ``contactplan`` console script.
+
+    The components' typed configs go into Hydra's ConfigStore before Hydra composes (the YAML options
+    start from them), so the plugins are loaded first; a plugin that fails to load is one line.
+    """
+    from contactplan import plugins
+    from contactplan.config import register_schemas
+
+    try:
+        plugins.load_all()
+    except PluginError as err:
+        print(_one_line(err), file=sys.stderr)
+        sys.exit(1)
+    register_schemas()
     main()
 
 

@@ -9,22 +9,33 @@ from typing import Any
 class Registry:
     """A named table of builders (classes or functions) of one kind of component.
 
-    ``@SOLVERS.register("object_admm")`` adds a builder; ``SOLVERS.build(cfg, **deps)`` calls it
-    with the config node's keys (all but ``name``) plus the runtime dependencies as keyword arguments.
+    ``@SOLVERS.register("object_admm", config=ObjectADMMConfig)`` adds a builder and its typed config (a
+    dataclass, see ``contactplan.config``); ``SOLVERS.build(node, path=..., **deps)`` checks the node against
+    that dataclass (unknown keys, types, values; errors name ``path``) and calls ``builder(config, **deps)``.
+    A builder registered without a config (an older plugin) gets the node's keys as keyword arguments.
     """
 
     def __init__(self, kind: str) -> None:
         self.kind = kind
         self._builders: dict[str, Callable[..., Any]] = {}
+        self._configs: dict[str, type | None] = {}
 
-    def register(self, name: str) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    def register(
+        self, name: str, *, config: type | None = None
+    ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
         def add(builder: Callable[..., Any]) -> Callable[..., Any]:
             if name in self._builders and self._builders[name] is not builder:
                 raise KeyError(f"{self.kind} '{name}' is registered twice")
             self._builders[name] = builder
+            self._configs[name] = config
             return builder
 
         return add
+
+    def config_of(self, name: str) -> type | None:
+        """The typed config dataclass of component ``name`` (None if it registered none)."""
+        self.get(name)
+        return self._configs.get(name)
 
     def names(self) -> list[str]:
         return sorted(self._builders)
@@ -36,17 +47,30 @@ class Registry:
             )
         return self._builders[name]
 
-    def build(self, cfg: Mapping[str, Any], **deps: Any) -> Any:
-        """Build the component named by ``cfg["name"]`` from the other keys of ``cfg`` and ``deps``."""
+    def build(self, cfg: Mapping[str, Any], *, path: str | None = None, **deps: Any) -> Any:
+        """Build the component named by ``cfg["name"]`` from its config node and the runtime ``deps``.
+
+        Args:
+            cfg: the component's config node (``name:`` and its parameters).
+            path: the node's key in the run config, for error messages (default: the registry's kind).
+            **deps: runtime dependencies (a robot, a model, ...), passed as keyword arguments.
+        """
+        from contactplan.config import make_config
+
+        path = path or self.kind
         params = _plain(cfg)
         if "name" not in params:
-            raise KeyError(f"{self.kind} config has no 'name' key; registered: {', '.join(self.names())}")
-        name = params.pop("name")
+            raise KeyError(f"{path} has no 'name' key; registered {self.kind}s: {', '.join(self.names())}")
+        name = params["name"]
         builder = self.get(name)
+        config = self._configs.get(name)
+        if config is not None:
+            return builder(make_config(config, params, path=path), **deps)
+        params.pop("name")
         try:
             return builder(**params, **deps)
         except TypeError as err:
-            raise TypeError(f"{self.kind} '{name}': {err}") from err
+            raise TypeError(f"{path} ({self.kind} '{name}'): {err}") from err
 
     def __contains__(self, name: str) -> bool:
         return name in self._builders

@@ -8,6 +8,7 @@ problem:
   contact_duration: 3
 job:
   tasks: [[SC], [SC, SC], [SC, SC, SC]]
-searcher:
-  budget: 100000
-  time_limit_s: 60.0
+method:
+  searcher:
+    budget: 100000
+    time_limit_s: 60.0

@@ -9,6 +9,7 @@ problem:
   contact_duration: 3
 job:
   tasks: [[SC, L], [SC, P], [SC, L, P]]
-searcher:
-  budget: 100000
-  time_limit_s: 30.0
+method:
+  searcher:
+    budget: 100000
+    time_limit_s: 30.0

@@ -8,6 +8,7 @@ problem:
   contact_duration: 1
 job:
   tasks: [[S], [L], [R], [SC], [P]]
-searcher:
-  budget: 100
-  time_limit_s: 60.0
+method:
+  searcher:
+    budget: 100
+    time_limit_s: 60.0

@@ -4,14 +4,13 @@
 #   OMP_NUM_THREADS=1 python -m contactplan --multirun +experiment=table1 hydra/launcher=joblib \
 #     hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2        (--multirun before the overrides)
 #   python -m contactplan job=gather job.sweep_dir=<that multirun folder>
-# A trained "learned MCTS" row is added by config once a model exists (there is none yet): a method with
-#   /searcher@job.methods.mcts.searcher: mcts, /solver@job.methods.mcts.solver: object_admm and a model: node.
+# A trained "learned MCTS" row is added by config once a model exists (there is none yet): a method file
+# conf/method/NAME.yaml with a model: node, and /method@job.methods.NAME: NAME here.
 defaults:
-  - /searcher@job.methods.miqp.searcher: direct
-  - /solver@job.methods.miqp.solver: miqp
-  - /searcher@job.methods.mcts_u.searcher: mcts
-  - /solver@job.methods.mcts_u.solver: object_admm
+  - /method@job.methods.miqp: miqp
+  - /method@job.methods.mcts_u: mcts_u
   - override /job: compare
+  - override /method: null      # the methods are job.methods; a top-level method.* override is refused
 name: table1
 trials: 10
 problem:
@@ -20,7 +19,6 @@ job:
   tasks: [[S], [L], [R], [SC], [P]]
   methods:
     miqp:
-      label: MIQP
       # The paper counts a solution of the MIQP as a success and reports its true residuals, which are
       # large (its Newton equation is a penalty, its torque a McCormick relaxation); so here: no bound on
       # the residuals of the MIQP's plans, in the solver's verdict and in the plan check (every other rule
@@ -32,7 +30,6 @@ job:
         force_tol: 1000.0    # N, worst step
         torque_tol: 1000.0   # N·m, worst step
     mcts_u:
-      label: MCTS^U
       searcher:
         budget: 100
         time_limit_s: 60.0

@@ -1,12 +1,6 @@
 # `trials` seeded tasks per group; a group is a list of concatenated primitives (S, SC, R, L, P).
+# Keys, defaults and units: BenchmarkJobConfig in contactplan/jobs/benchmark.py (`--cfg job` prints them).
+defaults:
+  - /schema/job@_here_: benchmark
+  - _self_
 name: benchmark
-tasks:
-  - [S]
-  - [L]
-  - [R]
-  - [SC]
-  - [P]
-force_tol: 0.005
-torque_tol: 0.0005
-progress: true
-objective: null

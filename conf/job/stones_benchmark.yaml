@@ -1,5 +1,6 @@
 # `trials` seeded maps per setting; a setting is a set of problem overrides.
+# Keys, defaults and units: StonesBenchmarkJobConfig in contactplan/jobs/stones_benchmark.py (`--cfg job` prints them).
+defaults:
+  - /schema/job@_here_: stones_benchmark
+  - _self_
 name: stones_benchmark
-settings:
-  alpha0: {alpha_xy: 0.0, alpha_h: 0.0}
-  randomised: {alpha_xy: 0.5, alpha_h: 0.2}

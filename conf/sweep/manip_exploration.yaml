@@ -5,5 +5,5 @@ hydra:
   mode: MULTIRUN
   sweeper:
     params:
-      searcher.exploration: 0.1,0.5,2.0
+      method.searcher.exploration: 0.1,0.5,2.0
       seed: 0,1

@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import logging
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from omegaconf import DictConfig
 
+from contactplan.config import positive
 from contactplan.jobs.manipulation import (
     SUMMARY_COLUMNS,
     TIMING_COLUMNS,
@@ -43,7 +45,25 @@ TRIAL_COLUMNS = [
 ]
 
 
-@JOBS.register("benchmark")
+@dataclass(frozen=True, kw_only=True)
+class BenchmarkJobConfig:
+    """Job ``benchmark``: ``trials`` seeded tasks per group of ``tasks`` (concatenated primitives)."""
+
+    reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "method", "trials", "task_file")
+    name: str = "benchmark"
+    tasks: list[list[str]] = field(default_factory=lambda: [["S"], ["L"], ["R"], ["SC"], ["P"]])
+    force_tol: float = 0.005  # N, mean force residual for a plan to count as valid (plan format)
+    torque_tol: float = 0.0005  # N·m, mean torque residual
+    progress: bool = True
+    objective: str | None = None  # the metric a sweep optimises (returned by the run)
+
+    def __post_init__(self) -> None:
+        positive(self, "force_tol", "torque_tol")
+        for i, group in enumerate(self.tasks):
+            check_primitives(list(group), f"tasks.{i}")
+
+
+@JOBS.register("benchmark", config=BenchmarkJobConfig)
 def benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """Run ``trials`` tasks of each group of ``job.tasks`` (a group is a list of concatenated primitives).
 
@@ -56,7 +76,7 @@ def benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, f
     trials = int(cfg.trials)
     if trials < 1:
         raise ValueError(f"trials must be >= 1, got {trials}")
-    groups = [check_primitives(list(g), "job.tasks") for g in cfg.job.tasks]
+    groups = [list(g) for g in cfg.job.tasks]
     if not groups and not cfg.get("task_file"):
         raise ValueError("job.tasks is empty and no task_file is given")
     comp = build_components(cfg)

@@ -7,13 +7,14 @@ import logging
 import re
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from omegaconf import DictConfig
 
+from contactplan.config import ConfigError, at_least, check_method, positive, require
 from contactplan.jobs.manipulation import SUMMARY_COLUMNS, Components, build_components, plan_task, summarise
 from contactplan.jobs.trials import markdown_table, task_seed, write_table
 from contactplan.problems.cube.motion import check_primitives
@@ -59,7 +60,6 @@ PAPER_COLUMNS = [
     "plan bound [N, N·m]",
 ]
 
-METHOD_KEYS = {"searcher", "solver", "model", "label", "force_tol", "torque_tol"}
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 
@@ -85,51 +85,28 @@ class Method:
 
 
 def parse_methods(methods: Any, *, force_tol: float, torque_tol: float) -> list[Method]:
-    """Check ``job.methods`` and return its methods in order.
+    """Check ``job.methods`` (each a method node, ``MethodConfig``) and return its methods in order.
 
     Args:
-        methods: mapping key -> node with ``searcher`` and ``solver`` (each with ``name:``) and optional
-            ``model``, ``label``, ``force_tol`` (N) and ``torque_tol`` (N·m).
-        force_tol: default bound on the mean force residual of a valid plan, N.
-        torque_tol: default bound on the mean torque residual, N·m.
+        methods: mapping key -> method node.
+        force_tol: the job's bound on the mean force residual of a valid plan, N (a method may set its own).
+        torque_tol: the job's bound on the mean torque residual, N·m.
 
     Raises:
-        ValueError: no methods, a key that cannot be a folder name, a missing or unknown key in a method;
-            the message names the key.
+        ConfigError: no methods, a key that cannot be a folder name, a bad method; names the full key.
     """
     if not isinstance(methods, Mapping) or not methods:
-        raise ValueError("job.methods must map method names to {searcher, solver}; it is empty")
+        raise ConfigError("job.methods", "is empty: e.g. defaults /method@job.methods.mcts_u: mcts_u")
     out = []
     for i, (key, node) in enumerate(methods.items()):
         where = f"job.methods.{key}"
         if not _SAFE_NAME.match(str(key)):
-            raise ValueError(f"{where}: a method name is letters, digits, '_', '-' or '.', got {key!r}")
-        if not isinstance(node, Mapping):
-            raise ValueError(f"{where} must be a mapping with searcher and solver, got {node!r}")
-        unknown = sorted(set(node) - METHOD_KEYS)
-        if unknown:
-            raise ValueError(
-                f"{where}.{unknown[0]} is not a method key; allowed: {', '.join(sorted(METHOD_KEYS))}"
-            )
-        for part in ("searcher", "solver"):
-            if not isinstance(node.get(part), Mapping) or "name" not in node[part]:
-                raise ValueError(f"{where}.{part} is missing (a {part} config node with name:)")
-        ftol = float(node.get("force_tol", force_tol))
-        ttol = float(node.get("torque_tol", torque_tol))
-        for name, tol in (("force_tol", ftol), ("torque_tol", ttol)):
-            if not tol > 0:
-                raise ValueError(f"{where}.{name} must be > 0, got {tol}")
-        out.append(Method(str(key), str(node.get("label") or key), i, node, ftol, ttol))
+            raise ConfigError(where, "is not a folder name: letters, digits, '_', '-' or '.'")
+        method = check_method(node, path=where)
+        ftol = force_tol if method.force_tol is None else method.force_tol
+        ttol = torque_tol if method.torque_tol is None else method.torque_tol
+        out.append(Method(str(key), method.label or str(key), i, node, ftol, ttol))
     return out
-
-
-def check_shard(shard: Any, n_shards: Any) -> tuple[int, int]:
-    """``(shard, n_shards)`` as integers with ``0 <= shard < n_shards``; ValueError naming the key."""
-    if isinstance(n_shards, bool) or int(n_shards) != n_shards or n_shards < 1:
-        raise ValueError(f"job.n_shards must be an integer >= 1, got {n_shards!r}")
-    if isinstance(shard, bool) or int(shard) != shard or not 0 <= shard < n_shards:
-        raise ValueError(f"job.shard must be an integer in [0, job.n_shards = {n_shards}), got {shard!r}")
-    return int(shard), int(n_shards)
 
 
 def summarise_methods(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -316,14 +293,55 @@ def run_trial(
     else:
         if row["plan_file"]:
             row["plan_file"] = str(Path("plans" if row["valid"] else "rejected") / rel)
-        limit = cfg.job.get("time_limit_s")
+        limit = cfg.job.time_limit_s
         if limit is not None and row["success"] and row["time_s"] > float(limit):
             row.update(success=False, status="time_limit")
     row.pop("primitives", None)
     return {**base, **row}
 
 
-@JOBS.register("compare")
+@dataclass(frozen=True, kw_only=True)
+class CompareJobConfig:
+    """Job ``compare``: every method of ``methods`` on the same seeded tasks; one table.
+
+    ``methods`` maps a method key (its folder under ``plans/``) to a method node (``conf/method/``), e.g.
+    ``defaults: [/method@job.methods.mcts_u: mcts_u]`` in an experiment file.
+    """
+
+    reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "trials")
+    name: str = "compare"
+    tasks: list[list[str]] = field(default_factory=lambda: [["S"], ["L"], ["R"], ["SC"], ["P"]])
+    methods: dict[str, Any] = field(default_factory=dict)
+    force_tol: float = 0.005  # N, mean force residual for a plan to count as valid (a method may set its own)
+    torque_tol: float = 0.0005  # N·m, mean torque residual
+    time_limit_s: float | None = None  # s: a plan found later counts as a failure (null: the searchers')
+    shard: int = 0  # this run does the trials t with t % n_shards == shard
+    n_shards: int = 1
+    progress: bool = True
+    objective: str | None = None  # the metric a sweep optimises (returned by the run)
+
+    def __post_init__(self) -> None:
+        positive(self, "force_tol", "torque_tol")
+        at_least(self, 1, "n_shards")
+        require(
+            0 <= self.shard < self.n_shards,
+            "shard",
+            f"must be in [0, n_shards = {self.n_shards}), got {self.shard}",
+        )
+        require(
+            self.time_limit_s is None or self.time_limit_s > 0,
+            "time_limit_s",
+            f"must be > 0 or null, got {self.time_limit_s}",
+        )
+        require(
+            bool(self.methods), "methods", "is empty: give methods, e.g. /method@job.methods.mcts_u: mcts_u"
+        )
+
+        for i, group in enumerate(self.tasks):
+            check_primitives(list(group), f"tasks.{i}")
+
+
+@JOBS.register("compare", config=CompareJobConfig)
 def compare_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """Run every method of ``job.methods`` on the same ``trials`` tasks of each group of ``job.tasks``.
 
@@ -344,23 +362,16 @@ def compare_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, flo
     from contactplan.viz.tables import plot_time_per_method
 
     trials = int(cfg.trials)
-    if trials < 1:
-        raise ValueError(f"trials must be >= 1, got {trials}")
-    if cfg.get("task_file"):
-        raise ValueError("task_file is not supported by job compare: give job.tasks")
-    groups = [check_primitives(list(g), "job.tasks") for g in cfg.job.tasks]
-    if not groups:
-        raise ValueError("job.tasks is empty")
-    shard, n_shards = check_shard(cfg.job.shard, cfg.job.n_shards)
-    limit = cfg.job.get("time_limit_s")
-    if limit is not None and not float(limit) > 0:
-        raise ValueError(f"job.time_limit_s must be > 0 or null, got {limit}")
+    groups = [list(g) for g in cfg.job.tasks]
+    shard, n_shards = int(cfg.job.shard), int(cfg.job.n_shards)
     methods = parse_methods(cfg.job.methods, force_tol=cfg.job.force_tol, torque_tol=cfg.job.torque_tol)
     # every method is built before any trial runs, so that a bad method config fails at start
     comps: dict[str, Components] = {}
     problem = None
     for m in methods:
-        comps[m.key] = build_components(cfg, method=m.node, problem=problem)
+        comps[m.key] = build_components(
+            cfg, method=m.node, method_path=f"job.methods.{m.key}", problem=problem
+        )
         problem = comps[m.key].problem
     work = _task_work(cfg, groups, shard, n_shards)
     log.info(

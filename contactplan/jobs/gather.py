@@ -7,7 +7,7 @@ import logging
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from omegaconf import DictConfig
@@ -297,7 +297,17 @@ def gather(sweep_dir: Path, out_dir: Path) -> dict[str, float]:
     return metrics
 
 
-@JOBS.register("gather")
+@dataclass(frozen=True, kw_only=True)
+class GatherJobConfig:
+    """Job ``gather``: the tables of a multirun folder."""
+
+    reads: ClassVar[tuple[str, ...]] = ()
+    name: str = "gather"
+    sweep_dir: str | None = None  # the multirun folder (hydra.sweep.dir of the sweep)
+    objective: str | None = None  # the metric a sweep optimises (returned by the run)
+
+
+@JOBS.register("gather", config=GatherJobConfig)
 def gather_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """Read every sub-run of the multirun folder ``job.sweep_dir`` and write tables into ``run_dir``.
 

@@ -31,13 +31,15 @@ class LocomotionComponents:
 
 def build_locomotion(cfg: DictConfig, problem_overrides: dict | None = None) -> LocomotionComponents:
     """Robot, simulator, dynamic checker, problem, solver and searcher from their config groups."""
-    robot = ROBOTS.build(cfg.robot)
-    simulator = SIMULATORS.build(cfg.simulator) if cfg.get("simulator") is not None else None
-    checker = CHECKERS.build(cfg.checker, robot=robot, simulator=simulator)
+    robot = ROBOTS.build(cfg.robot, path="robot")
+    simulator = (
+        SIMULATORS.build(cfg.simulator, path="simulator") if cfg.get("simulator") is not None else None
+    )
+    checker = CHECKERS.build(cfg.checker, path="checker", robot=robot, simulator=simulator)
     problem_cfg = OmegaConf.merge(cfg.problem, problem_overrides or {})
-    problem = PROBLEMS.build(problem_cfg, robot=robot, checker=checker)
-    solver = SOLVERS.build(cfg.solver)
-    searcher = SEARCHERS.build(cfg.searcher, model=None)
+    problem = PROBLEMS.build(problem_cfg, path="problem", robot=robot, checker=checker)
+    solver = SOLVERS.build(cfg.method.solver, path="method.solver")
+    searcher = SEARCHERS.build(cfg.method.searcher, path="method.searcher", model=None)
     return LocomotionComponents(
         robot,
         simulator,
@@ -45,7 +47,7 @@ def build_locomotion(cfg: DictConfig, problem_overrides: dict | None = None) -> 
         problem,
         searcher,
         solver,
-        planner=f"{cfg.searcher.name}+{cfg.solver.name}",
+        planner=f"{cfg.method.searcher.name}+{cfg.method.solver.name}",
         simulator_name=cfg.simulator.name if cfg.get("simulator") is not None else None,
     )
 

@@ -27,24 +27,26 @@ class Components:
     planner: str
 
 
-def build_components(cfg: DictConfig, *, method: Any = None, problem: Any = None) -> Components:
+def build_components(
+    cfg: DictConfig, *, method: Any = None, method_path: str = "method", problem: Any = None
+) -> Components:
     """Build robot, problem, solver and searcher from their config groups (fails early on bad values).
 
     Args:
-        cfg: the run's config: ``robot``, ``problem`` and, unless ``method`` is given, ``searcher``,
-            ``solver`` and the optional ``model``.
-        method: a node with ``searcher``, ``solver`` and an optional ``model`` (one method of a comparison)
-            used instead of the config's own groups; its model is its own (none when it has no ``model``).
+        cfg: the run's config: ``robot``, ``problem`` and, unless ``method`` is given, ``method``.
+        method: a method node (``searcher``, ``solver``, optional ``model``; one method of a comparison)
+            used instead of the config's ``method``.
+        method_path: the method node's key in the run config, for error messages.
         problem: an already built problem to share between methods (then ``robot`` is not built again).
     """
     if problem is None:
-        robot = ROBOTS.build(cfg.robot) if cfg.get("robot") is not None else None
-        problem = PROBLEMS.build(cfg.problem, robot=robot)
-    nodes = cfg if method is None else method
-    solver = SOLVERS.build(nodes.solver)
-    model = MODELS.build(nodes.model) if nodes.get("model") else None
-    searcher = SEARCHERS.build(nodes.searcher, model=model)
-    return Components(problem, searcher, solver, planner=f"{nodes.searcher.name}+{nodes.solver.name}")
+        robot = ROBOTS.build(cfg.robot, path="robot") if cfg.get("robot") is not None else None
+        problem = PROBLEMS.build(cfg.problem, path="problem", robot=robot)
+    node = cfg.method if method is None else method
+    solver = SOLVERS.build(node.solver, path=f"{method_path}.solver")
+    model = MODELS.build(node.model, path=f"{method_path}.model") if node.get("model") else None
+    searcher = SEARCHERS.build(node.searcher, path=f"{method_path}.searcher", model=model)
+    return Components(problem, searcher, solver, planner=f"{node.searcher.name}+{node.solver.name}")
 
 
 def load_task_file(path: str | Path, problem: Any) -> list[CubeTask]:

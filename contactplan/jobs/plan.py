@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from omegaconf import DictConfig
 
+from contactplan.config import positive
 from contactplan.jobs.manipulation import build_components, load_task_file, plan_task
 from contactplan.jobs.trials import task_seed, write_table
 from contactplan.registry import JOBS
@@ -31,7 +33,22 @@ PLAN_COLUMNS = [
 ]
 
 
-@JOBS.register("plan")
+@dataclass(frozen=True, kw_only=True)
+class PlanJobConfig:
+    """Job ``plan``: one task drawn from ``seed`` (or every task of ``task_file``)."""
+
+    reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "method", "task_file")
+    name: str = "plan"
+    force_tol: float = 0.005  # N, mean force residual for a plan to count as valid (plan format)
+    torque_tol: float = 0.0005  # N·m, mean torque residual
+    plot: bool = True  # plots/task_XXX.png and the 3-D frames
+    objective: str | None = None  # the metric a sweep optimises (returned by the run)
+
+    def __post_init__(self) -> None:
+        positive(self, "force_tol", "torque_tol")
+
+
+@JOBS.register("plan", config=PlanJobConfig)
 def plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """Plan one task drawn from ``seed`` (or each task of ``task_file``); write plans/, a table and plots
     (``plots/task_XXX.png`` over time, ``plots/task_XXX_frames.png`` 3-D snapshots with the fingers).

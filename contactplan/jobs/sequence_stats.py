@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from omegaconf import DictConfig
 
+from contactplan.config import at_least
 from contactplan.jobs.manipulation import build_components
 from contactplan.jobs.trials import task_seed, write_table
 from contactplan.problems.cube.motion import check_primitives
@@ -40,7 +42,23 @@ def random_sequence(task: Any, rng: np.random.Generator) -> tuple | None:
     return state
 
 
-@JOBS.register("sequence_stats")
+@dataclass(frozen=True, kw_only=True)
+class SequenceStatsJobConfig:
+    """Job ``sequence_stats``: the solver on random legal contact sequences of seeded tasks."""
+
+    reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "method", "trials")
+    name: str = "sequence_stats"
+    tasks: list[list[str]] = field(default_factory=lambda: [["S"], ["L"], ["R"], ["SC"], ["P"]])
+    sequences: int = 100  # random legal sequences per task
+    objective: str | None = None  # the metric a sweep optimises (returned by the run)
+
+    def __post_init__(self) -> None:
+        at_least(self, 1, "sequences")
+        for i, group in enumerate(self.tasks):
+            check_primitives(list(group), f"tasks.{i}")
+
+
+@JOBS.register("sequence_stats", config=SequenceStatsJobConfig)
 def sequence_stats_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """For ``trials`` tasks of each group of ``job.tasks``, solve ``job.sequences`` random legal sequences.
 
@@ -50,7 +68,7 @@ def sequence_stats_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[s
     n_seq = int(cfg.job.sequences)
     if n_seq < 1:
         raise ValueError(f"job.sequences must be >= 1, got {n_seq}")
-    groups = [check_primitives(list(g), "job.tasks") for g in cfg.job.tasks]
+    groups = [list(g) for g in cfg.job.tasks]
     comp = build_components(cfg)
     rows = []
     for g, prims in enumerate(groups):

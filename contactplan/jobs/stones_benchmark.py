@@ -4,12 +4,14 @@ from __future__ import annotations
 
 import json
 import logging
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from contactplan.config import require
 from contactplan.jobs.locomotion import TIMING_COLUMNS, build_locomotion, plan_stones_task
 from contactplan.jobs.stones_plan import PLAN_COLUMNS
 from contactplan.jobs.trials import task_seed, write_table
@@ -33,7 +35,25 @@ SUMMARY_COLUMNS = [
 ]
 
 
-@JOBS.register("stones_benchmark")
+@dataclass(frozen=True, kw_only=True)
+class StonesBenchmarkJobConfig:
+    """Job ``stones_benchmark``: ``trials`` seeded maps per setting (a setting: problem overrides)."""
+
+    reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "method", "checker", "simulator", "trials")
+    name: str = "stones_benchmark"
+    settings: dict[str, dict[str, Any]] = field(
+        default_factory=lambda: {
+            "alpha0": {"alpha_xy": 0.0, "alpha_h": 0.0},
+            "randomised": {"alpha_xy": 0.5, "alpha_h": 0.2},
+        }
+    )
+    objective: str | None = None  # the metric a sweep optimises (returned by the run)
+
+    def __post_init__(self) -> None:
+        require(bool(self.settings), "settings", "is empty: map setting names to problem overrides")
+
+
+@JOBS.register("stones_benchmark", config=StonesBenchmarkJobConfig)
 def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """``trials`` seeded maps per setting of ``job.settings`` (problem overrides, e.g. α): search + execution.
 

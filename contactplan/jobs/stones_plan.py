@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import logging
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 from omegaconf import DictConfig
 
+from contactplan.config import positive
 from contactplan.jobs.locomotion import (
     LocomotionComponents,
     build_locomotion,
@@ -36,7 +38,21 @@ PLAN_COLUMNS = [
 ]
 
 
-@JOBS.register("stones_plan")
+@dataclass(frozen=True, kw_only=True)
+class StonesPlanJobConfig:
+    """Job ``stones_plan``: one stepping-stone map from ``seed`` (or ``task_file``)."""
+
+    reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "method", "checker", "simulator", "task_file")
+    name: str = "stones_plan"
+    frames: bool = True  # replay the plan with the simulator's offscreen renderer into frames.png
+    frame_every_s: float = 0.25  # s between frames of the strip
+    objective: str | None = None  # the metric a sweep optimises (returned by the run)
+
+    def __post_init__(self) -> None:
+        positive(self, "frame_every_s")
+
+
+@JOBS.register("stones_plan", config=StonesPlanJobConfig)
 def stones_plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """Plan and execute one map drawn from ``seed`` (or ``task_file``, a map file or a plan file).
 

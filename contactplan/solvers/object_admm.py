@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
+from contactplan.config import at_least, configure, positive, require
 from contactplan.geometry import skew
 from contactplan.problems.cube.dynamics import ObjectDynamics
 from contactplan.registry import SOLVERS
@@ -56,7 +57,32 @@ class _TaskSetup:
     env_kind: np.ndarray  # (T, C) 0 inactive, 1 stick, 2 slide
 
 
-@SOLVERS.register("object_admm")
+@dataclass(frozen=True, kw_only=True)
+class ObjectADMMConfig:
+    """Parameters of :class:`ObjectADMM` (``solver=object_admm``)."""
+
+    name: str = "object_admm"
+    rho: float = 1.0  # dynamics penalty
+    sigma: float = 1.0  # consensus penalty (forces <-> friction sets)
+    max_iters: int = 300
+    force_tol: float = 1e-3  # N, worst step of the Newton residual for convergence
+    torque_tol: float = 1e-4  # N·m, worst step of the Euler residual
+    force_max: float = 10.0  # N, bound on each finger force norm
+    regularization: float = 1e-3  # weight of the force regularisation
+    location_prox: float = 1e-3  # proximal weight of the location step
+    torque_scale: float = 0.05  # m, weight of torque rows (1 / half edge)
+    check_every: int = 5  # iterations between residual checks
+    stall_checks: int = 6  # give up after this many checks without a gain of 1 - stall_ratio
+    stall_ratio: float = 0.95
+
+    def __post_init__(self) -> None:
+        positive(self, "rho", "sigma", "force_tol", "torque_tol", "force_max", "torque_scale")
+        at_least(self, 1, "max_iters", "check_every", "stall_checks")
+        require(0 < self.stall_ratio <= 1, "stall_ratio", f"must be in (0, 1], got {self.stall_ratio}")
+        at_least(self, 0, "regularization", "location_prox")
+
+
+@SOLVERS.register("object_admm", config=ObjectADMMConfig)
 class ObjectADMM:
     """ADMM over finger contact locations u and forces λ for a fixed contact sequence.
 
@@ -76,42 +102,17 @@ class ObjectADMM:
 
     problems: ClassVar[tuple[str, ...]] = ("cube",)  # the problems whose tasks this solver checks
 
-    def __init__(
-        self,
-        *,
-        rho: float = 1.0,
-        sigma: float = 1.0,
-        max_iters: int = 300,
-        force_tol: float = 1e-3,
-        torque_tol: float = 1e-4,
-        force_max: float = 10.0,
-        regularization: float = 1e-3,
-        location_prox: float = 1e-3,
-        torque_scale: float = 0.05,
-        check_every: int = 5,
-        stall_checks: int = 6,
-        stall_ratio: float = 0.95,
-    ) -> None:
-        for key, value in (
-            ("rho", rho),
-            ("sigma", sigma),
-            ("force_tol", force_tol),
-            ("torque_tol", torque_tol),
-            ("force_max", force_max),
-            ("torque_scale", torque_scale),
-        ):
-            if not value > 0:
-                raise ValueError(f"solver.{key} must be > 0, got {value}")
-        if max_iters < 1 or check_every < 1:
-            raise ValueError("solver.max_iters and solver.check_every must be >= 1")
-        self.rho, self.sigma = float(rho), float(sigma)
-        self.max_iters, self.check_every = int(max_iters), int(check_every)
-        self.force_tol, self.torque_tol = float(force_tol), float(torque_tol)
-        self.force_max = float(force_max)
-        self.regularization = float(regularization)
-        self.location_prox = float(location_prox)
-        self.torque_scale = float(torque_scale)
-        self.stall_checks, self.stall_ratio = int(stall_checks), float(stall_ratio)
+    def __init__(self, cfg: ObjectADMMConfig | None = None, **params: Any) -> None:
+        cfg = configure(ObjectADMMConfig, cfg, params)
+        self.cfg = cfg
+        self.rho, self.sigma = cfg.rho, cfg.sigma
+        self.max_iters, self.check_every = cfg.max_iters, cfg.check_every
+        self.force_tol, self.torque_tol = cfg.force_tol, cfg.torque_tol
+        self.force_max = cfg.force_max
+        self.regularization = cfg.regularization
+        self.location_prox = cfg.location_prox
+        self.torque_scale = cfg.torque_scale
+        self.stall_checks, self.stall_ratio = cfg.stall_checks, cfg.stall_ratio
         self._setup: _TaskSetup | None = None
         self._qps: dict[int, object] = {}
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from contactplan.config import ConfigError
 from contactplan.geometry import exp3, log3, matrix_to_pose, pose_to_matrix, screw_motion
 from contactplan.problems.cube.box import Box
 
@@ -29,13 +30,21 @@ PRIMITIVE_PARAMETERS: dict[str, tuple[str, ...]] = {
 
 
 def check_primitives(primitives: Sequence[str], key: str = "problem.primitives") -> list[str]:
-    """Validate a list of primitive names; raises ValueError naming ``key`` and the allowed names."""
+    """Validate a list of primitive names; raises ConfigError naming ``key`` and the allowed names.
+
+    A string is refused rather than split into letters (``problem.primitives=SC`` on the command line is
+    the string 'SC'; a list is ``problem.primitives=[SC]``).
+    """
+    if isinstance(primitives, str):
+        raise ConfigError(
+            key, f"must be a list of primitives, e.g. [{primitives}], got the string {primitives!r}"
+        )
     primitives = list(primitives)
     if not primitives:
-        raise ValueError(f"{key} is empty; give one or more of {', '.join(PRIMITIVES)}")
+        raise ConfigError(key, f"is empty; give one or more of {', '.join(PRIMITIVES)}")
     for p in primitives:
         if p not in PRIMITIVES:
-            raise ValueError(f"{key}: unknown primitive '{p}'; allowed: {', '.join(PRIMITIVES)}")
+            raise ConfigError(key, f"has an unknown primitive {p!r}; allowed: {', '.join(PRIMITIVES)}")
     return primitives
 
 
