@@ -20,9 +20,12 @@ class ExecutionResult:
 
     Attributes:
         success: the test of SPEC.md passed (the feet stood on the goal stones for ``success_checks``
-            consecutive checks, no non-foot contact, no foot below a third of the stone height).
+            consecutive checks; at no simulator step a non-foot contact or a foot below a third of the
+            stone height).
         reason: "success", or why the run stopped: "non-foot contact", "foot below stones", "fell",
             "timeout", "controller".
+        detail: what stopped a failed run and when, e.g. "FL_LOWER_LEG touched stone 41 at t = 1.203 s";
+            empty for a success or a timeout.
         feasible: same as ``success`` (the verdict the search reads).
         score: fraction of the plan's stances on which the robot stood as planned, in [0, 1].
         duration_s: simulated time, s.
@@ -46,6 +49,7 @@ class ExecutionResult:
     time_s: float
     stats: dict[str, float] = field(default_factory=dict)
     frames: list[np.ndarray] = field(default_factory=list)
+    detail: str = ""
 
     @property
     def feasible(self) -> bool:
@@ -68,7 +72,8 @@ class JumpMPCExecutor:
         gait: the jump gait (timing, heights, force bounds).
         replan_period: s between MPC solves (a multiple of the simulator step).
         success_checks: consecutive checks on the goal stones that make a success.
-        check_period: s between two checks of the success test.
+        check_period: s between two checks of the goal stones. Non-foot contacts, the feet's height and
+            a fall are checked at every simulator step: a knee or shin strike lasts a few steps.
         stone_margin: m, a foot stands on a stone when its contact point is within radius + margin (xy)
             and 2 cm (z) of the stone top.
         min_base_height: m above the lowest stone top under which the robot has fallen.
@@ -165,7 +170,7 @@ class JumpMPCExecutor:
         on_goal = 0
         reached = np.zeros(len(jumps), dtype=bool)
         peak = 0.0
-        reason = "timeout"
+        reason, detail = "timeout", ""
         success = False
         t_sim = t_mpc = t_wbc = 0.0
         solves = converged = 0
@@ -245,7 +250,7 @@ class JumpMPCExecutor:
             )
             t_wbc += time.perf_counter() - t0
             if not np.all(np.isfinite(tau)):
-                reason = "controller"
+                reason, detail = "controller", f"non-finite torques at t = {t:.3f} s"
                 break
             tau = np.clip(tau, -robot.torque_limit, robot.torque_limit)
             peak = max(peak, float(np.max(np.abs(tau))))
@@ -258,19 +263,33 @@ class JumpMPCExecutor:
                 frame = sim.render(width=320, height=240, target=q[:3], distance=0.9, yaw=45.0, pitch=-35.0)
                 if frame is not None:
                     frames.append(frame)
-            if step % self.check_steps:
-                continue
-            # The success test of SPEC.md, every check_period.
-            feet_now = robot.foot_positions(q)
-            if any(c.foot is None for c in sim.contacts()):
+            # The failures of SPEC.md's success test, at every step: a knee or shin strike lasts a few ms
+            # and falls between two check instants. The contacts are those of the step just taken, which
+            # the simulators resolve at the state q read before it.
+            strike = next((c for c in sim.contacts() if c.foot is None), None)
+            if strike is not None:
                 reason = "non-foot contact"
+                on = "the floor" if strike.stone is None else f"stone {strike.stone}"
+                detail = f"{strike.link} touched {on} at t = {t:.3f} s"
                 break
+            feet_now = self._feet(q, data)
             if np.any(feet_now[:, 2] < low_z):
+                foot = int(np.argmin(feet_now[:, 2]))
                 reason = "foot below stones"
+                detail = (
+                    f"foot {robot.FEET[foot]} at z = {feet_now[foot, 2]:.3f} m (< {low_z:.3f} m, a third of"
+                    f" the lowest stone) at t = {t:.3f} s"
+                )
                 break
             if q[2] < floor_z + self.min_base_height:
                 reason = "fell"
+                detail = (
+                    f"base at z = {q[2]:.3f} m (< {floor_z + self.min_base_height:.3f} m) at t = {t:.3f} s"
+                )
                 break
+            if step % self.check_steps:
+                continue
+            # On the goal stones, every check_period.
             stones_now = self._stones_under(terrain, feet_now)
             stance, in_stance, _ = gait.phase(t, len(jumps))
             if in_stance and tuple(stones_now) == tuple(jumps[stance]):
@@ -304,6 +323,7 @@ class JumpMPCExecutor:
                 "real_time_factor": (step + 1) * dt / wall,
             },
             frames=frames,
+            detail=detail,
         )
 
     def _initial_state(self, stance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -316,6 +336,17 @@ class JumpMPCExecutor:
         # folded leg, and every later run would start on that branch.
         q[7:] = robot.inverse_kinematics(q[:7], stance, q0=q[7:])
         return q, np.zeros(robot.model.nv)
+
+    def _feet(self, q: np.ndarray, data: Any) -> np.ndarray:
+        """(4, 3) foot contact points, world, m, as ``robot.foot_positions`` (in a third of its time)."""
+        import pinocchio as pin
+
+        robot = self.robot
+        pin.forwardKinematics(robot.model, data, q)
+        centres = [pin.updateFramePlacement(robot.model, data, f).translation for f in robot.foot_frame_ids]
+        feet = np.array(centres)
+        feet[:, 2] -= robot.foot_radius
+        return feet
 
     def _stones_under(self, terrain: Any, feet: np.ndarray) -> list[int | None]:
         """The available stone under each foot contact point (xy within radius + margin, z within 2 cm)."""
