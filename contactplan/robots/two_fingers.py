@@ -147,9 +147,8 @@ class TwoFingerPlatform:
         self.q_nominal = np.tile(np.array(_Q_NOMINAL), (self.n_fingers, 1))
         self._seeds = np.clip(np.array(_IK_SEEDS), self.lower_limits, self.upper_limits)
         self._last_q = self.q_nominal.copy()  # warm start of inverse_kinematics, per finger
-        # reachable()'s warm starts per number of points S: q (F*S, 3) and, per row, the world target at
-        # which the seeds last failed (NaN when they did not).
-        self._reach_cache: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+        # reachable() keeps no state here: its warm starts live in the caller's ``warm_start`` dict, one
+        # per sweep along a trajectory, so that one task's answers never depend on another's.
 
     # ------------------------------------------------------------------ set-up
     def _load_models(self) -> None:
@@ -446,24 +445,39 @@ class TwoFingerPlatform:
         )
         return float(pen[0])
 
-    def reachable(self, object_pose: np.ndarray, points_obj: np.ndarray, half_size: np.ndarray) -> np.ndarray:
+    def reachable(
+        self,
+        object_pose: np.ndarray,
+        points_obj: np.ndarray,
+        half_size: np.ndarray,
+        *,
+        warm_start: dict[int, Any] | None = None,
+    ) -> np.ndarray:
         """Which finger can put its tip on which point of the object without its links entering it.
 
         The kinematic filter of the tree search's expansion (paper, Appendix A): a finger reaches a point
         when IK brings the tip within ``ik_tolerance`` of it AND no non-tip link penetrates the box deeper
-        than ``collision_depth``. All 2·S IK problems are solved in one batch, warm-started from the
-        solutions of the previous call with the same S, so a sweep along a trajectory is cheap. A point
-        that the warm start misses is retried from the seed postures, except where those seeds already
-        failed for a target less than 1 cm away (the warm start is then the best of those attempts).
+        than ``collision_depth``. All 2·S IK problems are solved in one batch. Without ``warm_start``
+        every call starts from the rest posture ``q_nominal`` (then the seed postures), so its answer
+        depends on its arguments only. A sweep along a trajectory passes one ``warm_start`` dict, owned
+        by the caller (e.g. one per task), to every call: each call then starts from the solutions of
+        the previous call of that sweep with the same S, and a point that this start misses is retried
+        from the seed postures, except where those seeds already failed for a target less than 1 cm away
+        (the warm start is then the best of those attempts). The answers of a sweep then depend on its
+        own poses only, never on other sweeps. The IK stops within 0.1 mm of a target, so a point at the
+        edge of the collision margin may be accepted from one start and refused from another.
         Measured on the 2-core development machine (one thread, shared with other jobs; S = 5 face
         centres of the 0.1 m cube; ``time.perf_counter`` over 3000 consecutive calls on a random walk
         through the task range, best of 3): 0.55 ms per call for steps of 5 mm and 1-5 deg, 0.67 ms for
-        10 mm and 10 deg, 0.94 ms with no warm start (cache cleared, random poses).
+        10 mm and 10 deg (one ``warm_start``), 0.94 ms with no warm start (random poses).
 
         Args:
             object_pose: (7,) [x, y, z, qx, qy, qz, qw] of the object frame in the world, m.
             points_obj: (S, 3) target points in the OBJECT frame, m (e.g. the contact surfaces' centres).
             half_size: (3,) half edge lengths of the object's box, m.
+            warm_start: optional dict of one sweep, empty at its start and then left to this method: it
+                holds, per S, the last joint solutions (2·S, 3) rad and, per row, the world target at
+                which the seeds last failed (NaN when they did not).
 
         Returns:
             (n_fingers, S) bool, True where the finger reaches the point.
@@ -474,7 +488,7 @@ class TwoFingerPlatform:
         rot, pos = quat_to_matrix(pose[3:7]), pose[:3]
         targets = np.tile(pts @ rot.T + pos, (self.n_fingers, 1))  # (F*S, 3) world
         fingers = np.repeat(np.arange(self.n_fingers), n_pts)
-        cache = self._reach_cache.get(n_pts)
+        cache = None if warm_start is None else warm_start.get(n_pts)
         if cache is None:
             q_init = np.repeat(self.q_nominal, n_pts, axis=0)
             seeded_at = np.full_like(targets, np.nan)
@@ -486,7 +500,8 @@ class TwoFingerPlatform:
         missed = err > self.ik_tolerance
         seeded_at = np.where((missed & may_reseed)[:, None], targets, seeded_at)
         seeded_at[~missed] = np.nan
-        self._reach_cache[n_pts] = (q, seeded_at)
+        if warm_start is not None:
+            warm_start[n_pts] = (q, seeded_at)
         pen = self._penetration(fingers, q, rot, pos, np.asarray(half_size, dtype=float))
         ok = (err <= self.ik_tolerance) & (pen <= self.collision_depth)
         return ok.reshape(self.n_fingers, n_pts)

@@ -49,6 +49,7 @@ class CubeTask:
     reward: str = "residual"
     timing: dict[str, float] = field(default_factory=dict, repr=False)
     _reach: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
+    _reach_warm_start: dict = field(default_factory=dict, repr=False)  # the robot's, for this task only
     _can_break: np.ndarray | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -114,14 +115,29 @@ class CubeTask:
         return np.repeat(np.array(state, dtype=int), self.trajectory.contact_duration, axis=0)
 
     def reachable(self, segment: int) -> np.ndarray:
-        """(F, S) which surfaces each finger reaches at every step of ``segment`` (all without a robot)."""
+        """(F, S) which surfaces each finger reaches at every step of ``segment`` (all without a robot).
+
+        The answer depends on this task alone: the robot's IK sweeps the task's steps in order from the
+        first one, warm-started within the task only (``robot.reachable(..., warm_start=)``), so neither
+        other tasks planned on the same robot before nor the order in which segments are asked change it.
+        Asking for a segment first computes the earlier ones not yet computed (a search asks for them in
+        order, so this costs nothing there).
+        """
+        if not 0 <= segment < self.n_segments:
+            raise IndexError(f"segment must be in 0..{self.n_segments - 1}, got {segment}")
         if segment not in self._reach:
             t0 = time.perf_counter()
-            ok = np.ones((self.n_fingers, self.box.n_surfaces), dtype=bool)
-            if self.robot is not None:
-                for t in self.trajectory.segment_steps(segment):
-                    ok &= self.robot.reachable(self.trajectory.pose[t], self.box.centers, self.box.half_size)
-            self._reach[segment] = ok
+            for seg in range(len(self._reach), segment + 1):  # _reach holds segments 0..len-1
+                ok = np.ones((self.n_fingers, self.box.n_surfaces), dtype=bool)
+                if self.robot is not None:
+                    for t in self.trajectory.segment_steps(seg):
+                        ok &= self.robot.reachable(
+                            self.trajectory.pose[t],
+                            self.box.centers,
+                            self.box.half_size,
+                            warm_start=self._reach_warm_start,
+                        )
+                self._reach[seg] = ok
             self.timing["reachability_s"] = self.timing.get("reachability_s", 0.0) + time.perf_counter() - t0
         return self._reach[segment]
 
