@@ -51,8 +51,8 @@ def run(cfg: DictConfig, *, run_dir: Path, overrides: list[str] | None = None) -
     from contactplan.threads import limit_threads
 
     plugins.load_all()
-    check_run_config(cfg, overrides=overrides)  # every key and value, before anything runs
-    limit_threads(int(cfg.threads))
+    run_config = check_run_config(cfg, overrides=overrides)  # every key and value, before anything runs
+    limit_threads(run_config.threads)
     run_dir = Path(run_dir)
     run_dir.mkdir(parents=True, exist_ok=True)
     config: dict[str, Any] = OmegaConf.to_container(cfg, resolve=True)  # type: ignore[assignment]

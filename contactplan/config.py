@@ -240,7 +240,8 @@ class RunConfig:
 
 
 def configure(cls: type[C], cfg: C | None, params: Mapping[str, Any]) -> C:
-    """A component's config from Python: ``cfg`` itself, or ``cls(**params)`` (its defaults and checks).
+    """A component's config from Python: ``cfg`` itself, or one made from ``params`` (keyword values, nested
+    configs as dicts), checked as a config node is.
 
     Components take ``Component(cfg)`` or ``Component(key=value, ...)``; giving both is an error.
     """
@@ -250,7 +251,7 @@ def configure(cls: type[C], cfg: C | None, params: Mapping[str, Any]) -> C:
         if not isinstance(cfg, cls):
             raise TypeError(f"expected a {cls.__name__}, got {type(cfg).__name__}")
         return cfg
-    return cls(**params)
+    return make_config(cls, dict(params), path="")
 
 
 # Overrides of these never reach a job: Hydra's own settings and the experiment / sweep deltas.
@@ -288,19 +289,22 @@ def check_component(registry: Any, node: Any, *, path: str) -> Any:
     return make_config(cls, node, path=path) if cls is not None else node
 
 
-def check_run_config(cfg: Any, *, overrides: Iterable[str] = ()) -> None:
+def check_run_config(cfg: Any, *, overrides: Iterable[str] | None = ()) -> RunConfig:
     """Check a whole composed run config before anything runs.
 
     The run's own keys (``RunConfig``), the job's node (its registered config, methods included), every
     component group it composes, and the command line: an override of a key that the chosen job does not
     read (its config's ``reads``) is refused rather than silently ignored.
 
+    Returns:
+        The run's own keys, checked (``RunConfig``; its group nodes as they are).
+
     Raises:
         ConfigError: naming the full key.
     """
     from contactplan.registry import ALL_REGISTRIES, JOBS
 
-    make_config(RunConfig, cfg, path="")
+    run = make_config(RunConfig, cfg, path="")
     job_node = cfg.get("job")
     if not isinstance(job_node, Mapping) or "name" not in job_node:
         raise ConfigError("job", "must be a job node with name:")
@@ -308,7 +312,7 @@ def check_run_config(cfg: Any, *, overrides: Iterable[str] = ()) -> None:
     for key, method in (getattr(job, "methods", None) or {}).items():
         check_method(method, path=f"job.methods.{key}")
     reads = set(getattr(type(job), "reads", ())) | {"job", "name", "seed", "threads", "logger"}
-    for override in overrides:
+    for override in overrides or ():
         root = override_root_key(override)
         if root is not None and root not in reads:
             raise ConfigError(
@@ -321,3 +325,4 @@ def check_run_config(cfg: Any, *, overrides: Iterable[str] = ()) -> None:
             check_component(ALL_REGISTRIES[group], node, path=group)
     if cfg.get("method") is not None and "method" in reads:
         check_method(cfg.method, path="method")
+    return run

@@ -19,6 +19,16 @@ if str(TESTS) not in sys.path:
     sys.path.insert(0, str(TESTS))  # `import toy_problem` from any test folder
 
 
+def pytest_configure(config: pytest.Config) -> None:
+    # The YAML options start from the components' typed configs in Hydra's ConfigStore (as the CLI does
+    # before composing): tests that compose configs need them there.
+    from contactplan import plugins
+    from contactplan.config import register_schemas
+
+    plugins.load_all()
+    register_schemas()
+
+
 def pytest_runtest_setup(item: pytest.Item) -> None:
     # On 2 cores torch's default thread pool slows small models 10-50x; only touch torch if already loaded.
     torch = sys.modules.get("torch")

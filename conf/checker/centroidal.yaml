@@ -1,6 +1,7 @@
-# Offline check: the centroidal ADMM on the whole plan at once, no physics (checkers/).
+# Offline check: the centroidal ADMM on the whole plan at once, no physics (contactplan/checkers/centroidal.py;
+# its parameters, defaults and units: CentroidalCheckConfig there).
 defaults:
+  - /schema/checker@_here_: centroidal
   - /gait@gait: jump
   - _self_
 name: centroidal
-mass: 2.5                # kg, used only when no robot is built

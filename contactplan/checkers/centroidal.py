@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from contactplan.config import configure, positive
 from contactplan.controllers.gait import JumpGait
 from contactplan.registry import CHECKERS
 
@@ -30,7 +31,19 @@ class CentroidalCheckResult:
     stats: dict[str, float] = field(default_factory=dict)
 
 
-@CHECKERS.register("centroidal")
+@dataclass(frozen=True, kw_only=True)
+class CentroidalCheckConfig:
+    """Parameters of :class:`CentroidalCheck` (``checker=centroidal``)."""
+
+    name: str = "centroidal"
+    gait: JumpGait = field(default_factory=JumpGait)
+    mass: float = 2.5  # kg, used only when no robot is built
+
+    def __post_init__(self) -> None:
+        positive(self, "mass")
+
+
+@CHECKERS.register("centroidal", config=CentroidalCheckConfig)
 class CentroidalCheck:
     """A plan is feasible when the centroidal ADMM finds forces for the whole jump sequence at once.
 
@@ -38,19 +51,23 @@ class CentroidalCheck:
     and the whole-body tracking. Used for fast ablations; plan files carry the same whole-plan solution.
 
     Args:
-        robot: Solo12 (for its mass); None uses ``mass``.
-        gait: the jump gait parameters.
-        mass: kg, used when no robot is given.
+        cfg: the gait and the fallback mass (``CentroidalCheckConfig``; or its keys as keywords).
+        robot: Solo12 (for its mass); None uses ``cfg.mass``.
     """
 
     def __init__(
-        self, *, robot: Any = None, simulator: Any = None, gait: dict | None = None, mass: float = 2.5
+        self,
+        cfg: CentroidalCheckConfig | None = None,
+        *,
+        robot: Any = None,
+        simulator: Any = None,
+        **params: Any,
     ) -> None:
         del simulator  # accepted so that every checker builds from the same dependencies
-        if mass <= 0:
-            raise ValueError(f"checker.mass must be > 0 kg, got {mass}")
-        self.gait = JumpGait(**(gait or {}))
-        self.mass = float(robot.mass) if robot is not None else float(mass)
+        cfg = configure(CentroidalCheckConfig, cfg, params)
+        self.cfg = cfg
+        self.gait = cfg.gait
+        self.mass = float(robot.mass) if robot is not None else cfg.mass
 
     def check(
         self, terrain: Any, jumps: list[tuple[int, int, int, int]], solver: Any

@@ -306,7 +306,8 @@ class JumpGait:
     ) -> CentroidalSolution:
         """Solve the whole plan at once (:meth:`plan_problem`): the offline feasibility check of a plan.
 
-        Write it into a plan file with :func:`contactplan.solvers.centroidal_admm.plan_section`.
+        Write it into a plan file with :func:`contactplan.solvers.centroidal_admm.plan_section` and
+        :func:`contactplan.plans.stepping_stones_plan`.
         """
         return solver.solve(self.plan_problem(footholds, x0=x0, mass=mass))
 

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+
+from contactplan.config import at_least, configure
 
 if TYPE_CHECKING:
     from contactplan.robots.solo12 import Solo12
@@ -27,12 +30,6 @@ def _quat_matrix(quat: np.ndarray) -> np.ndarray:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
-
-
-def _gain(name: str, value: float) -> float:
-    if isinstance(value, bool) or not np.isfinite(value) or value < 0:
-        raise ValueError(f"controller.{name} must be a number >= 0, got {value!r}")
-    return float(value)
 
 
 def _shaped(name: str, value: np.ndarray, shape: tuple[int, ...]) -> np.ndarray:
@@ -69,6 +66,21 @@ def _raise_non_finite(scope: dict) -> None:
     raise ValueError("the torques are not finite: IK or inverse dynamics diverged (check the references)")
 
 
+@dataclass(frozen=True, kw_only=True)
+class WholeBodyConfig:
+    """Gains and options of :class:`WholeBodyController` (see its Args)."""
+
+    kp_stance: float = 6.0  # N.m/rad, joint PD of stance legs
+    kd_stance: float = 0.15  # N.m.s/rad
+    kp_swing: float = 4.0  # N.m/rad, joint PD of swing legs
+    kd_swing: float = 0.08  # N.m.s/rad
+    feedforward: bool = True  # RNEA / contact-force feed-forward (False: pure joint PD)
+    swing_world: bool = False  # swing feet track world targets from the measured base pose
+
+    def __post_init__(self) -> None:
+        at_least(self, 0, "kp_stance", "kd_stance", "kp_swing", "kd_swing")
+
+
 class WholeBodyController:
     """Joint torques that track a base (or CoM) reference and foot trajectories on Solo12.
 
@@ -84,6 +96,7 @@ class WholeBodyController:
     gains for stance and swing legs. All world quantities are in the world frame (z up), SI units.
 
     Args:
+        cfg: the gains and options below (``WholeBodyConfig``; or its keys as keywords).
         robot: the Solo12 model; the controller keeps its own pinocchio data.
         kp_stance, kd_stance: joint PD gains of a stance leg, N.m/rad and N.m.s/rad.
         kp_swing, kd_swing: joint PD gains of a swing leg, N.m/rad and N.m.s/rad.
@@ -100,24 +113,14 @@ class WholeBodyController:
         q_des, v_des: (19,) and (18,) target configuration and velocity of the last call.
     """
 
-    def __init__(
-        self,
-        *,
-        robot: Solo12,
-        kp_stance: float = 6.0,
-        kd_stance: float = 0.15,
-        kp_swing: float = 4.0,
-        kd_swing: float = 0.08,
-        feedforward: bool = True,
-        swing_world: bool = False,
-    ) -> None:
+    def __init__(self, cfg: WholeBodyConfig | None = None, *, robot: Solo12, **params: Any) -> None:
         import pinocchio as pin
 
+        cfg = configure(WholeBodyConfig, cfg, params)
         self.robot = robot
-        self.kp_stance, self.kd_stance = _gain("kp_stance", kp_stance), _gain("kd_stance", kd_stance)
-        self.kp_swing, self.kd_swing = _gain("kp_swing", kp_swing), _gain("kd_swing", kd_swing)
-        self.feedforward = bool(feedforward)
-        self.swing_world = bool(swing_world)
+        self.kp_stance, self.kd_stance = cfg.kp_stance, cfg.kd_stance
+        self.kp_swing, self.kd_swing = cfg.kp_swing, cfg.kd_swing
+        self.feedforward, self.swing_world = cfg.feedforward, cfg.swing_world
         self._pin = pin
         self._model = robot.model
         self._data = robot.new_data()  # measured state

@@ -3,13 +3,20 @@
 from __future__ import annotations
 
 import os
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
 
 from contactplan.registry import LOGGERS
 
 
-@LOGGERS.register("none")
+@dataclass(frozen=True, kw_only=True)
+class NullLoggerConfig:
+    """``logger=none`` has no parameters."""
+
+    name: str = "none"
+
+
+@LOGGERS.register("none", config=NullLoggerConfig)
 class NullLogger:
     """A logger that records nothing (the job's metrics still go to ``metrics.json``).
 
@@ -18,9 +25,7 @@ class NullLogger:
         config: the resolved run config as a plain dict.
     """
 
-    def __init__(self, *, run_dir: Path, config: dict, **options: Any) -> None:
-        if options:
-            raise TypeError(f"logger 'none' takes no options, got: {', '.join(sorted(options))}")
+    def __init__(self, cfg: NullLoggerConfig | None = None, *, run_dir: Path, config: dict) -> None:
         self.run_dir = Path(run_dir)
         self.config = config
         self.metrics: dict[str, float] = {}

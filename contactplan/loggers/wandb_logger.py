@@ -2,48 +2,50 @@
 
 from __future__ import annotations
 
-import logging
 import os
-from collections.abc import Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from contactplan.config import configure, one_of
 from contactplan.registry import LOGGERS
 
-log = logging.getLogger(__name__)
 
 WANDB_MODES = ("offline", "online", "disabled")
 
 
-@LOGGERS.register("wandb")
+@dataclass(frozen=True, kw_only=True)
+class WandbLoggerConfig:
+    """Parameters of :class:`WandbLogger` (``logger=wandb``)."""
+
+    name: str = "wandb"
+    project: str = "contactplan"
+    mode: str = "offline"  # offline (default: no login, no network) | online | disabled
+    tags: list[str] = field(default_factory=list)
+    group: str | None = None  # run group, e.g. one sweep
+    init: dict[str, Any] = field(default_factory=dict)  # more keyword arguments of wandb.init (entity, notes)
+
+    def __post_init__(self) -> None:
+        one_of(self, "mode", WANDB_MODES)
+
+
+@LOGGERS.register("wandb", config=WandbLoggerConfig)
 class WandbLogger:
     """Weights & Biases run written into the run directory; offline by default, no login needed.
 
     Offline runs land in ``<run_dir>/wandb/offline-run-*`` and are uploaded later with ``wandb sync``.
 
     Args:
+        cfg: project, mode, tags, group and further ``wandb.init`` arguments (``WandbLoggerConfig``; or its
+            keys as keywords).
         run_dir: the run directory; wandb's ``dir``.
         config: the resolved run config as a plain dict (stored as the wandb run config).
-        project: wandb project name.
-        mode: "offline" (default), "online" (needs a login and a network) or "disabled".
-        tags: run tags.
-        group: run group (e.g. one sweep).
-        **options: passed on to ``wandb.init`` (entity, notes, job_type, ...).
     """
 
     def __init__(
-        self,
-        *,
-        run_dir: Path,
-        config: dict,
-        project: str = "contactplan",
-        mode: str = "offline",
-        tags: Sequence[str] = (),
-        group: str | None = None,
-        **options: Any,
+        self, cfg: WandbLoggerConfig | None = None, *, run_dir: Path, config: dict, **params: Any
     ) -> None:
-        if mode not in WANDB_MODES:
-            raise ValueError(f"logger.mode must be one of {', '.join(WANDB_MODES)}, got {mode!r}")
+        cfg = configure(WandbLoggerConfig, cfg, params)
         self.run_dir = Path(run_dir)
         self.run_dir.mkdir(parents=True, exist_ok=True)
         # wandb reads these at import and init; offline runs must never wait on a network or a login.
@@ -52,14 +54,14 @@ class WandbLogger:
 
         self._wandb = wandb
         self._run = wandb.init(
-            project=project,
-            mode=mode,
+            project=cfg.project,
+            mode=cfg.mode,
             dir=str(self.run_dir),
             config=config,
-            tags=list(tags),
-            group=group,
+            tags=list(cfg.tags),
+            group=cfg.group,
             reinit="create_new",
-            **options,
+            **cfg.init,
         )
         self._finished = False
 

@@ -5,11 +5,13 @@ from __future__ import annotations
 import struct
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from contactplan.config import at_least, configure, positive, require
 from contactplan.registry import ROBOTS
 from contactplan.robots.assets import example_robot_data_share, solo12_urdf
 
@@ -104,7 +106,27 @@ def _foot_radius_from_urdf(tree: ET.ElementTree) -> float:
     return float(np.mean(radii))
 
 
-@ROBOTS.register("solo12")
+@dataclass(frozen=True, kw_only=True)
+class Solo12Config:
+    """Parameters of :class:`Solo12` (``robot=solo12``); see its Args."""
+
+    name: str = "solo12"
+    torque_limit: float = 10.0  # N.m per joint (the URDF's 1000 N.m are placeholders)
+    joint_velocity_limit: float = 30.0  # rad/s, checked by controllers
+    foot_radius: float | None = None  # m; None reads it from the foot collision geometry (0.016 m)
+    standing_state: str = "standing"  # SRDF group_state: standing (HAA +-0.1 rad) or straight_standing
+    ik_tolerance: float = 1e-5  # m, foot IK stops below this error
+    ik_max_iters: int = 30  # damped Newton iterations per IK call
+    ik_damping: float = 1e-6  # m^2, Levenberg-Marquardt damping
+
+    def __post_init__(self) -> None:
+        positive(self, "torque_limit", "joint_velocity_limit", "ik_tolerance", "ik_damping")
+        at_least(self, 1, "ik_max_iters")
+        radius = self.foot_radius
+        require(radius is None or radius > 0, "foot_radius", f"must be > 0 (m) or null, got {radius!r}")
+
+
+@ROBOTS.register("solo12", config=Solo12Config)
 class Solo12:
     """Solo12 (ODRI open quadruped, ``example-robot-data`` model) loaded with pinocchio.
 
@@ -148,30 +170,9 @@ class Solo12:
     nv = 18
     n_joints = 12
 
-    def __init__(
-        self,
-        *,
-        torque_limit: float = 10.0,
-        joint_velocity_limit: float = 30.0,
-        foot_radius: float | None = None,
-        standing_state: str = "standing",
-        ik_tolerance: float = 1e-5,
-        ik_max_iters: int = 30,
-        ik_damping: float = 1e-6,
-    ) -> None:
-        for key, value in (
-            ("torque_limit", torque_limit),
-            ("joint_velocity_limit", joint_velocity_limit),
-            ("ik_tolerance", ik_tolerance),
-            ("ik_damping", ik_damping),
-        ):
-            if isinstance(value, bool) or not np.isfinite(value) or value <= 0:
-                raise ValueError(f"robot.{key} must be a number > 0, got {value!r}")
-        if isinstance(ik_max_iters, bool) or int(ik_max_iters) != ik_max_iters or ik_max_iters < 1:
-            raise ValueError(f"robot.ik_max_iters must be an integer >= 1, got {ik_max_iters!r}")
-        if foot_radius is not None and (not np.isfinite(foot_radius) or foot_radius <= 0):
-            raise ValueError(f"robot.foot_radius must be > 0 (m) or null, got {foot_radius!r}")
-
+    def __init__(self, cfg: Solo12Config | None = None, **params: Any) -> None:
+        cfg = configure(Solo12Config, cfg, params)
+        self.cfg = cfg
         import pinocchio as pin
 
         self.urdf_path = solo12_urdf()
@@ -189,17 +190,19 @@ class Solo12:
         if any(fid >= self.model.nframes for fid in self.foot_frame_ids):
             raise ValueError(f"the Solo12 URDF lacks one of the foot frames {FOOT_LINKS}")
 
-        self.torque_limit = float(torque_limit)
-        self.joint_velocity_limit = float(joint_velocity_limit)
+        self.torque_limit = cfg.torque_limit
+        self.joint_velocity_limit = cfg.joint_velocity_limit
         self.foot_radius = (
-            float(foot_radius) if foot_radius is not None else _foot_radius_from_urdf(self._urdf_tree)
+            cfg.foot_radius if cfg.foot_radius is not None else _foot_radius_from_urdf(self._urdf_tree)
         )
-        self.ik_tolerance = float(ik_tolerance)
-        self.ik_max_iters = int(ik_max_iters)
-        self.ik_damping = float(ik_damping)
+        self.ik_tolerance, self.ik_max_iters, self.ik_damping = (
+            cfg.ik_tolerance,
+            cfg.ik_max_iters,
+            cfg.ik_damping,
+        )
 
-        self.standing_state = standing_state
-        base, joints = _read_srdf_state(_srdf_path(), standing_state)
+        self.standing_state = cfg.standing_state
+        base, joints = _read_srdf_state(_srdf_path(), cfg.standing_state)
         self.q_standing = np.array(pin.neutral(self.model))
         if base is not None:
             self.q_standing[:7] = base

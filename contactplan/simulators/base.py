@@ -145,10 +145,3 @@ def check_torque(tau: np.ndarray, limit: float) -> np.ndarray:
     if tau.shape != (12,) or not np.all(np.isfinite(tau)):
         raise ValueError(f"tau must be finite (12,) joint torques (N.m), got shape {tau.shape}")
     return np.clip(tau, -limit, limit)
-
-
-def check_positive(name: str, value: float) -> float:
-    """``value`` as a float, or ValueError naming ``simulator.<name>`` when it is not finite and > 0."""
-    if isinstance(value, bool) or not np.isfinite(value) or value <= 0:
-        raise ValueError(f"simulator.{name} must be a number > 0, got {value!r}")
-    return float(value)

@@ -6,12 +6,14 @@ import logging
 import os
 import sys
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from contactplan.config import configure, one_of, positive, require
 from contactplan.registry import SIMULATORS
-from contactplan.simulators.base import Contact, check_positive, check_scene, check_state, check_torque
+from contactplan.simulators.base import Contact, check_scene, check_state, check_torque
 
 if TYPE_CHECKING:
     from contactplan.robots.solo12 import Solo12
@@ -44,7 +46,27 @@ def _quat_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
     )
 
 
-@SIMULATORS.register("mujoco")
+@dataclass(frozen=True, kw_only=True)
+class MuJoCoConfig:
+    """Parameters of :class:`MuJoCoSimulator` (``simulator=mujoco``)."""
+
+    name: str = "mujoco"
+    dt: float = 1e-3  # s, 1 kHz
+    friction: float = 0.8  # sliding friction of every contact
+    solref: tuple[float, float] = (0.005, 1.0)  # contact time constant (s, >= 2 dt) and damping ratio
+    integrator: str = "implicitfast"  # euler | implicitfast | implicit | rk4
+    cone: str = "elliptic"  # pyramidal | elliptic
+
+    def __post_init__(self) -> None:
+        positive(self, "dt", "friction")
+        ref = tuple(self.solref)
+        ok = len(ref) == 2 and all(np.isfinite(ref)) and ref[0] >= 2 * self.dt and ref[1] > 0
+        require(ok, "solref", f"must be [time constant >= 2 dt (s), damping ratio > 0], got {list(ref)}")
+        one_of(self, "integrator", _INTEGRATORS)
+        one_of(self, "cone", _CONES)
+
+
+@SIMULATORS.register("mujoco", config=MuJoCoConfig)
 class MuJoCoSimulator:
     """MuJoCo physics of Solo12 on a floor and cylindrical stones.
 
@@ -64,29 +86,12 @@ class MuJoCoSimulator:
         cone: friction cone, "pyramidal" or "elliptic".
     """
 
-    def __init__(
-        self,
-        *,
-        dt: float = 1e-3,
-        friction: float = 0.8,
-        solref: Sequence[float] = (0.005, 1.0),
-        integrator: str = "implicitfast",
-        cone: str = "elliptic",
-    ) -> None:
-        self.dt = check_positive("dt", dt)
-        self.friction = check_positive("friction", friction)
-        ref = tuple(float(x) for x in solref)
-        if len(ref) != 2 or not all(np.isfinite(ref)) or ref[0] < 2 * self.dt or ref[1] <= 0:
-            raise ValueError(
-                f"simulator.solref must be [time constant >= 2 dt (s), damping ratio > 0], got {solref!r}"
-            )
-        self.solref = ref
-        if integrator not in _INTEGRATORS:
-            raise ValueError(f"simulator.integrator must be one of {_INTEGRATORS}, got {integrator!r}")
-        self.integrator = integrator
-        if cone not in _CONES:
-            raise ValueError(f"simulator.cone must be one of {_CONES}, got {cone!r}")
-        self.cone = cone
+    def __init__(self, cfg: MuJoCoConfig | None = None, **params: Any) -> None:
+        cfg = configure(MuJoCoConfig, cfg, params)
+        self.cfg = cfg
+        self.dt, self.friction = cfg.dt, cfg.friction
+        self.solref = tuple(cfg.solref)
+        self.integrator, self.cone = cfg.integrator, cfg.cone
         self.time = 0.0
         self.robot: Solo12 | None = None
         self.model: Any = None

@@ -5,12 +5,14 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from contactplan.config import at_least, configure, positive, require
 from contactplan.registry import SIMULATORS
-from contactplan.simulators.base import Contact, check_positive, check_scene, check_state, check_torque
+from contactplan.simulators.base import Contact, check_scene, check_state, check_torque
 
 if TYPE_CHECKING:
     from contactplan.robots.solo12 import Solo12
@@ -28,7 +30,25 @@ def _quat_matrix(quat: Sequence[float]) -> np.ndarray:
     )
 
 
-@SIMULATORS.register("pybullet")
+@dataclass(frozen=True, kw_only=True)
+class PyBulletConfig:
+    """Parameters of :class:`PyBulletSimulator` (``simulator=pybullet``)."""
+
+    name: str = "pybullet"
+    dt: float = 1e-3  # s, 1 kHz
+    friction: float = 0.8  # Coulomb coefficient of every contact
+    restitution: float = 0.0  # inelastic contacts
+    solver_iterations: int = 50  # constraint-solver iterations per step
+    contact_erp: float = 0.2  # error reduction of contact constraints
+
+    def __post_init__(self) -> None:
+        positive(self, "dt", "friction")
+        require(0.0 <= self.restitution <= 1.0, "restitution", f"must be in [0, 1], got {self.restitution}")
+        at_least(self, 1, "solver_iterations")
+        require(0.0 < self.contact_erp <= 1.0, "contact_erp", f"must be in (0, 1], got {self.contact_erp}")
+
+
+@SIMULATORS.register("pybullet", config=PyBulletConfig)
 class PyBulletSimulator:
     """PyBullet physics of Solo12 on a floor and cylindrical stones, one private DIRECT client per instance.
 
@@ -46,32 +66,11 @@ class PyBulletSimulator:
         contact_erp: error reduction of contact constraints (PyBullet's default 0.2).
     """
 
-    def __init__(
-        self,
-        *,
-        dt: float = 1e-3,
-        friction: float = 0.8,
-        restitution: float = 0.0,
-        solver_iterations: int = 50,
-        contact_erp: float = 0.2,
-    ) -> None:
-        self.dt = check_positive("dt", dt)
-        self.friction = check_positive("friction", friction)
-        if not np.isfinite(restitution) or not 0.0 <= restitution <= 1.0:
-            raise ValueError(f"simulator.restitution must be in [0, 1], got {restitution!r}")
-        self.restitution = float(restitution)
-        if (
-            isinstance(solver_iterations, bool)
-            or int(solver_iterations) != solver_iterations
-            or solver_iterations < 1
-        ):
-            raise ValueError(
-                f"simulator.solver_iterations must be an integer >= 1, got {solver_iterations!r}"
-            )
-        self.solver_iterations = int(solver_iterations)
-        if not np.isfinite(contact_erp) or not 0.0 < contact_erp <= 1.0:
-            raise ValueError(f"simulator.contact_erp must be in (0, 1], got {contact_erp!r}")
-        self.contact_erp = float(contact_erp)
+    def __init__(self, cfg: PyBulletConfig | None = None, **params: Any) -> None:
+        cfg = configure(PyBulletConfig, cfg, params)
+        self.cfg = cfg
+        self.dt, self.friction, self.restitution = cfg.dt, cfg.friction, cfg.restitution
+        self.solver_iterations, self.contact_erp = cfg.solver_iterations, cfg.contact_erp
         self.time = 0.0
         self._client: Any = None
         self.robot: Solo12 | None = None

@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import pytest
+from component_options import NESTED, option_overrides
 from hydra import compose, initialize_config_dir
 from omegaconf import OmegaConf
 
@@ -37,7 +38,7 @@ def default_groups() -> set[str]:
         if isinstance(entry, str):
             continue
         for key in entry:
-            if not str(key).startswith("override "):
+            if not str(key).startswith(("override ", "/schema")):
                 groups.add(str(key))
     return groups
 
@@ -53,17 +54,18 @@ def _compose(overrides: list[str]):
 def test_the_root_config_composes_and_names_every_registry_group():
     cfg = _compose([])
     for group in default_groups():
-        assert group in cfg and "name" in cfg[group], group
+        assert group in cfg, group
+        if group in ALL_REGISTRIES:
+            assert "name" in cfg[group], group
     assert cfg.seed == 0 and cfg.name == "default" and cfg.trials == 1
 
 
 @pytest.mark.parametrize(("group", "option", "path"), OPTIONS, ids=[f"{g}/{o}" for g, o, _ in OPTIONS])
 def test_option_composes_and_names_registered_components(group: str, option: str, path: Path):
-    prefix = "" if group in default_groups() else "+"
-    cfg = _compose([f"{prefix}{group}={option}"])
+    cfg = _compose(option_overrides(group, option, default_groups()))
     plugins.load_all()
     for kind, registry in ALL_REGISTRIES.items():
-        node = cfg.get(kind)
+        node = OmegaConf.select(cfg, NESTED.get(kind, (kind,))[0])
         if node is None:
             continue
         assert "name" in node, f"{path}: the composed '{kind}' node has no name: key"

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from component_options import build_problem, component_yaml
+from component_options import build_problem, composed_option
 
 from contactplan import plugins
 from contactplan.problems.base import Evaluation
@@ -39,7 +39,7 @@ def test_problem_draws_tasks_that_follow_the_protocol(name: str):
 
 @pytest.mark.parametrize("name", SOLVERS.names())
 def test_solver_checks_sequences_of_its_problems(name: str):
-    solver = SOLVERS.build(component_yaml("solver", name))
+    solver = SOLVERS.build(composed_option("solver", name))
     assert getattr(solver, "problems", ()), f"solver '{name}' declares no problems it solves"
     for problem_name in solver.problems:
         problem = build_problem(problem_name)

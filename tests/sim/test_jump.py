@@ -7,13 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from component_options import composed_option
 
+import contactplan.checkers.physics  # noqa: F401  (registers "physics")
 import contactplan.simulators.mujoco_sim  # noqa: F401  (registers "mujoco")
 import contactplan.simulators.pybullet_sim  # noqa: F401  (registers "pybullet")
 from contactplan.checkers.physics import PhysicsCheck
 from contactplan.controllers.gait import GRAVITY
 from contactplan.problems.stepping_stones.terrain import generate_terrain
-from contactplan.registry import SIMULATORS
+from contactplan.registry import CHECKERS, SIMULATORS
 from contactplan.robots.solo12 import Solo12
 from contactplan.solvers.centroidal_admm import CentroidalADMM
 
@@ -37,14 +39,8 @@ def terrain():
 @pytest.fixture(scope="module", params=BACKENDS)
 def check(request: pytest.FixtureRequest, robot: Solo12) -> PhysicsCheck:
     """The physics check as conf/checker/physics.yaml (with conf/gait/jump.yaml) builds it."""
-    from omegaconf import OmegaConf
-
-    cfg = OmegaConf.to_container(OmegaConf.load(CONF / "checker" / "physics.yaml"))
-    cfg.pop("defaults")
-    cfg.pop("name")
-    cfg["gait"] = OmegaConf.to_container(OmegaConf.load(CONF / "gait" / "jump.yaml"))
-    simulator = SIMULATORS.build(OmegaConf.load(CONF / "simulator" / f"{request.param}.yaml"))
-    yield PhysicsCheck(robot=robot, simulator=simulator, **cfg)
+    simulator = SIMULATORS.build(composed_option("simulator", request.param))
+    yield CHECKERS.build(composed_option("checker", "physics"), robot=robot, simulator=simulator)
     simulator.close()
 
 

@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from component_options import composed_option
 
 import contactplan.simulators.mujoco_sim  # noqa: F401  (registers "mujoco")
 import contactplan.simulators.pybullet_sim  # noqa: F401  (registers "pybullet")
@@ -29,9 +30,8 @@ def robot() -> Solo12:
 
 
 def _build(name: str) -> Simulator:
-    from omegaconf import OmegaConf
 
-    return SIMULATORS.build(OmegaConf.load(CONF / f"{name}.yaml"))
+    return SIMULATORS.build(composed_option("simulator", name))
 
 
 @pytest.fixture(params=BACKENDS)

@@ -291,8 +291,11 @@ def test_bad_methods_name_the_key(methods, key):
     [(2, 2, "job.shard"), (-1, 2, "job.shard"), (0, 0, "job.n_shards"), (0, 1.5, "job.n_shards")],
 )
 def test_bad_shards_name_the_key(shard, n_shards, key):
-    from contactplan.jobs.compare import check_shard
+    from contactplan.config import make_config
+    from contactplan.jobs.compare import CompareJobConfig
 
-    with pytest.raises(ValueError, match=key):
-        check_shard(shard, n_shards)
-    assert check_shard(1, 3) == (1, 3)
+    methods = {"a": {"searcher": {"name": "mcts"}, "solver": {"name": "object_admm"}}}
+    with pytest.raises(ValueError, match=f"^{re.escape(key)} "):
+        make_config(CompareJobConfig, {"shard": shard, "n_shards": n_shards, "methods": methods}, path="job")
+    ok = make_config(CompareJobConfig, {"shard": 1, "n_shards": 3, "methods": methods}, path="job")
+    assert (ok.shard, ok.n_shards) == (1, 3)

@@ -26,7 +26,7 @@ def test_null_logger_accepts_everything_and_keeps_metrics(tmp_path: Path):
 
 
 def test_null_logger_rejects_options(tmp_path: Path):
-    with pytest.raises(TypeError, match="project"):
+    with pytest.raises(ValueError, match=r"^logger\.project is not a key"):
         LOGGERS.build({"name": "none", "project": "x"}, run_dir=tmp_path, config={})
 
 

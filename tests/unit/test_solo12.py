@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from component_options import composed_option
 
 from contactplan.controllers.whole_body import WholeBodyController
 from contactplan.registry import ROBOTS
@@ -140,9 +141,8 @@ def test_simulation_urdf_has_sphere_feet_and_absolute_meshes(robot: Solo12) -> N
 
 
 def test_yaml_builds_the_robot() -> None:
-    from omegaconf import OmegaConf
 
-    built = ROBOTS.build(OmegaConf.load(CONF))
+    built = ROBOTS.build(composed_option("robot", "solo12"))
     assert isinstance(built, Solo12)
     assert built.torque_limit == 10.0
 
