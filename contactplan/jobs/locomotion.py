@@ -1,4 +1,4 @@
-"""What the stepping-stone jobs share: building the components, planning one map, the plan's sections."""
+"""What the stepping-stone jobs share: building the components, planning one map into a plan file."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from contactplan.plan import check_stepping_stones_plan
+from contactplan.plans import check_stepping_stones_plan
 from contactplan.problems.stepping_stones.problem import plan_json
 from contactplan.registry import CHECKERS, PROBLEMS, ROBOTS, SEARCHERS, SIMULATORS, SOLVERS
 
@@ -71,12 +71,25 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
         return row, {}
     jumps = task.jump_list(result.state)
     execution = ev.solution
-    centroidal = _centroidal_section(comp, task, jumps)
+    gait = comp.checker.gait
+    centroidal = _whole_plan_centroidal(comp, task, jumps)
     plan = plan_json(
         task,
         jumps,
         centroidal=centroidal,
-        execution=_execution_section(execution, comp) if hasattr(execution, "base") else None,
+        execution={
+            "simulator": comp.simulator_name,
+            "dt": comp.simulator.dt,
+            "success": bool(execution.success),
+            "duration_s": float(execution.duration_s),
+            "base": execution.base,
+            "final_feet_stones": list(execution.final_feet_stones),
+            "reason": execution.reason,
+            "peak_torque_Nm": float(execution.peak_torque),
+            "stats": {k: float(v) for k, v in execution.stats.items()},
+        }
+        if hasattr(execution, "base")  # only a physics check executes the plan
+        else None,
         reported={
             "found": result.status == "found",
             "solve_time_s": result.time_s,
@@ -86,7 +99,16 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
             "dynamics_residual": float(centroidal["dynamics_residual"]),
         },
         robot_mass=float(comp.robot.mass),
-        gait=_gait_section(comp.checker.gait),
+        gait={
+            "name": "jump",
+            "period": gait.period,
+            "stance_fraction": gait.stance_fraction,
+            "knot_dt": gait.knot_dt,
+            "mu": gait.mu,
+            "com_height": gait.com_height,
+            "swing_height": gait.swing_height,
+        },
+        dynamics_tol=float(comp.solver.tol),
     )
     violations = check_stepping_stones_plan(plan, dynamics_tol=float(comp.solver.tol))
     if violations and result.status == "found":
@@ -134,20 +156,8 @@ def _time_split(timing: dict[str, float], total: float) -> dict[str, float]:
     }
 
 
-def _gait_section(gait: Any) -> dict:
-    return {
-        "name": "jump",
-        "period": gait.period,
-        "stance_fraction": gait.stance_fraction,
-        "knot_dt": gait.knot_dt,
-        "mu": gait.mu,
-        "com_height": gait.com_height,
-        "swing_height": gait.swing_height,
-    }
-
-
-def _centroidal_section(comp: LocomotionComponents, task: Any, jumps: list) -> dict:
-    """The whole plan's centroidal solution in the plan format (knots every gait.knot_dt), from rest."""
+def _whole_plan_centroidal(comp: LocomotionComponents, task: Any, jumps: list) -> dict:
+    """The whole plan's centroidal solution from rest, as the plan writer takes it (``plan_section``)."""
     from contactplan.solvers.centroidal_admm import plan_section
 
     gait = comp.checker.gait
@@ -162,20 +172,6 @@ def _centroidal_section(comp: LocomotionComponents, task: Any, jumps: list) -> d
     out["dynamics_residual"] = float(sol.dynamics_violation)
     out["converged"] = bool(sol.converged)
     return out
-
-
-def _execution_section(execution: Any, comp: LocomotionComponents) -> dict:
-    return {
-        "simulator": comp.simulator_name,
-        "dt": comp.simulator.dt,
-        "success": bool(execution.success),
-        "duration_s": float(execution.duration_s),
-        "base": np.asarray(execution.base).tolist(),
-        "final_feet_stones": list(execution.final_feet_stones),
-        "reason": execution.reason,
-        "peak_torque_Nm": float(execution.peak_torque),
-        "stats": {k: float(v) for k, v in execution.stats.items()},
-    }
 
 
 def load_or_sample_task(

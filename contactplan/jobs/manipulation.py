@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
-from contactplan.plan import check_manipulation_plan, manipulation_residuals, save_plan
+from contactplan.plans import check_manipulation_plan, manipulation_residuals, save_plan
 from contactplan.problems.cube.motion import check_primitives
 from contactplan.problems.cube.problem import CubeTask, plan_json
 from contactplan.registry import MODELS, PROBLEMS, ROBOTS, SEARCHERS, SOLVERS
@@ -99,7 +99,8 @@ def plan_task(
     the independent check of every rule of the plan format, and ``success`` needs both the searcher's
     verdict and that check; ``violations`` holds the first broken rules. A plan that breaks a rule is
     written to ``rejected_path`` when one is given (so that ``plan_path`` only ever holds valid plans),
-    else to ``plan_path``.
+    else to ``plan_path``. The plan file records ``force_tol`` / ``torque_tol`` (``reported.*``), so that
+    ``python -m contactplan.plans check`` judges it by the same bounds.
     """
     result = comp.searcher.search(task, comp.solver, rng=rng)
     row: dict[str, Any] = {
@@ -132,10 +133,15 @@ def plan_task(
         )
         return row
     plan = plan_json(
-        task, sol, planner=comp.planner, solve_time_s=result.time_s, feasible=result.status == "found"
+        task,
+        sol,
+        planner=comp.planner,
+        solve_time_s=result.time_s,
+        feasible=result.status == "found",
+        force_tol=force_tol,  # the bounds it is judged by below, recorded for `python -m contactplan.plans`
+        torque_tol=torque_tol,
+        reported={"n_checks": result.n_checks, "status": result.status},
     )
-    plan["reported"]["n_checks"] = result.n_checks
-    plan["reported"]["status"] = result.status
     ef, et = manipulation_residuals(plan)
     violations = check_manipulation_plan(plan, force_tol=force_tol, torque_tol=torque_tol)
     if result.status == "found" and violations:

@@ -15,7 +15,7 @@ from contactplan.config import require
 from contactplan.jobs.locomotion import TIMING_COLUMNS, build_locomotion, plan_stones_task
 from contactplan.jobs.stones_plan import PLAN_COLUMNS
 from contactplan.jobs.trials import task_seed, write_table
-from contactplan.plan import save_plan
+from contactplan.plans import save_plan
 from contactplan.registry import JOBS
 
 log = logging.getLogger(__name__)

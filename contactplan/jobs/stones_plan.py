@@ -18,7 +18,7 @@ from contactplan.jobs.locomotion import (
     plan_stones_task,
 )
 from contactplan.jobs.trials import task_seed, write_table
-from contactplan.plan import save_plan
+from contactplan.plans import save_plan
 from contactplan.registry import JOBS
 
 log = logging.getLogger(__name__)

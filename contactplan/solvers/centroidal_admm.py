@@ -650,22 +650,16 @@ class CentroidalADMM:
 
 
 def plan_section(problem: CentroidalProblem, solution: CentroidalSolution) -> dict:
-    """The ``centroidal`` section of a stepping-stone plan file (``schemas/stepping_stones_plan.md``).
+    """The solution as the ``centroidal`` argument of :func:`contactplan.plans.stepping_stones_plan`.
 
-    The K + 1 states become K + 1 knots with times from 0; the last knot repeats the contact and feet of
-    knot K − 1 and carries zero force (no transition follows it). Forces in N, angular momentum L = m · (L/m)
-    in N·m·s, world frame.
+    K + 1 states (CoM, its velocity, angular momentum L = m · (L/m) in N·m·s) and the K transitions' contact,
+    contact points and forces (N, zero for swing feet), world frame; the writer lays them out as knots.
     """
-    K = problem.n_knots
-    contact = np.vstack([problem.contact, problem.contact[-1:]])
-    feet = np.concatenate([problem.feet, problem.feet[-1:]], axis=0)
-    forces = np.concatenate([solution.forces * problem.contact[..., None], np.zeros((1, N_FEET, 3))], axis=0)
     return {
-        "time": (problem.dt * np.arange(K + 1)).tolist(),
-        "com": solution.x[:, :3].tolist(),
-        "com_velocity": solution.x[:, 3:6].tolist(),
-        "angular_momentum": (problem.mass * solution.x[:, 6:]).tolist(),
-        "contact": contact.tolist(),
-        "feet": feet.tolist(),
-        "forces": forces.tolist(),
+        "com": solution.x[:, :3],
+        "com_velocity": solution.x[:, 3:6],
+        "angular_momentum": problem.mass * solution.x[:, 6:],
+        "contact": problem.contact,
+        "feet": problem.feet,
+        "forces": solution.forces * problem.contact[..., None],
     }

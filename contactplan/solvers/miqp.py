@@ -173,7 +173,7 @@ class MIQPSolution(ObjectSolution):
 
     ``forces``/``points`` are the MIQP's own f and r (pulled onto the surfaces and into the true cones by at
     most the solver's feasibility tolerance) and ``force_residual``/``torque_residual`` their TRUE residuals,
-    as ``contactplan.plan.manipulation_residuals`` computes them from a plan file. ``iterations`` counts
+    as ``contactplan.plans.manipulation_residuals`` computes them from a plan file. ``iterations`` counts
     branch-and-bound nodes; ``primal_residual``/``dual_residual`` are NaN (no ADMM).
 
     Attributes:
@@ -828,7 +828,7 @@ def true_residuals(
 
     Returns:
         ``(e_f, e_t)``, each (T,). Norms do not depend on the frame, so these equal the world-frame residuals
-        of ``contactplan.plan.manipulation_residuals``.
+        of ``contactplan.plans.manipulation_residuals``.
     """
     env_obj = np.einsum("tji,tcj->tci", dyn.R, env_world)
     force = forces_obj.sum(axis=1) + env_obj.sum(axis=1)

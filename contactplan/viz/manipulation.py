@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from contactplan.geometry import quat_to_matrix
-from contactplan.plan import load_plan, manipulation_residuals
+from contactplan.plans import load_plan, manipulation_residuals
 
 SURFACE_NAMES = ["+x", "-x", "+y", "-y", "top"]
 

@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from conftest import run_contactplan
 
-from contactplan.plan import check_manipulation_plan, load_plan
+from contactplan.plans import check_manipulation_plan, load_plan
 
 pytestmark = pytest.mark.slow
 

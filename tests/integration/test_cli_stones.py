@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from conftest import run_contactplan
 
-from contactplan.plan import check_stepping_stones_plan, load_plan
+from contactplan.plans import check_stepping_stones_plan, load_plan
 from contactplan.problems.stepping_stones.terrain import generate_terrain, save_terrain
 
 pytestmark = pytest.mark.slow

@@ -84,26 +84,20 @@ def test_table1_writes_the_table_metrics_plot_and_plans_that_pass_the_checker(tm
     written = {x["plan_file"] for x in lines if x["plan_file"].startswith("plans/")}
     assert {p.relative_to(r).as_posix() for p in plans} == written
     assert {"plans/mcts_u/S/trial_000.json", "plans/mcts_u/R/trial_000.json"} <= written
-    for method in METHODS:  # each method's plans against its own bounds on the mean residuals
+    for method in METHODS:  # each method's plans against its own bounds, which the plan files record
         mine = [x for x in lines if x["method"] == method and x["plan_file"].startswith("plans/")]
         if not mine:
             continue
         check = subprocess.run(
-            [
-                sys.executable,
-                "-m",
-                "contactplan.plan",
-                "check",
-                f"--force-tol={mine[0]['force_tol']}",
-                f"--torque-tol={mine[0]['torque_tol']}",
-                *(str(r / x["plan_file"]) for x in mine),
-            ],
+            [sys.executable, "-m", "contactplan.plans", "check", *(str(r / x["plan_file"]) for x in mine)],
             capture_output=True,
             text=True,
             cwd=REPO,
         )
         assert check.returncode == 0, check.stdout + check.stderr
-        assert check.stdout.count(": OK") == len(mine)
+        bounds = f"force_tol = {float(mine[0]['force_tol']):g} N (plan), torque_tol = "
+        bounds += f"{float(mine[0]['torque_tol']):g} N·m (plan)"
+        assert check.stdout.count(f": OK (bounds: {bounds})") == len(mine), check.stdout
 
 
 def test_two_shards_in_a_joblib_multirun_and_gather_reproduce_a_single_run(tmp_path: Path):

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from contactplan.controllers.gait import JumpGait
-from contactplan.plan import check_stepping_stones_plan
+from contactplan.plans import check_stepping_stones_plan, stepping_stones_plan
 from contactplan.solvers.centroidal_admm import (
     CentroidalADMM,
     CentroidalProblem,
@@ -271,8 +271,16 @@ def _plan_with_centroidal():
     mass = plan["robot"]["mass"]
     problem = gait.plan_problem(footholds, x0=x0, mass=mass)
     sol = gait.plan_centroidal(footholds, x0=x0, mass=mass, solver=CentroidalADMM())
-    plan["centroidal"] = plan_section(problem, sol)
-    plan.pop("execution", None)
+    plan = stepping_stones_plan(  # the fixture's plan, its execution left out, with this solution
+        terrain=plan["terrain"],
+        start=plan["start"],
+        goal=plan["goal"],
+        jumps=plan["jumps"],
+        robot_mass=mass,
+        gait=plan["gait"],
+        reported=plan["reported"],
+        centroidal=plan_section(problem, sol),
+    )
     return plan, problem, sol
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from contactplan.plan import check_manipulation_plan
+from contactplan.plans import check_manipulation_plan
 from contactplan.problems.cube.modes import FREE
 from contactplan.problems.cube.problem import CubeProblem, plan_json
 from contactplan.searchers.mcts import MCTS

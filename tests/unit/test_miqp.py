@@ -6,7 +6,7 @@ import time
 import numpy as np
 import pytest
 
-from contactplan.plan import check_manipulation_plan, manipulation_residuals
+from contactplan.plans import check_manipulation_plan, manipulation_residuals
 from contactplan.problems.cube.modes import FREE
 from contactplan.problems.cube.problem import CubeProblem, plan_json
 from contactplan.searchers.direct import DirectSearch
@@ -124,6 +124,26 @@ def test_direct_search_hands_the_task_to_the_solver():
         direct.search(task, ObjectADMM(), rng=np.random.default_rng(0))
     with pytest.raises(ValueError, match="model"):
         DirectSearch(model=object())
+
+
+def test_a_plan_judged_at_lifted_bounds_records_them_and_checks_valid_through_the_cli(tmp_path, capsys):
+    # Table 1 judges the MIQP's plans at 1000 N / 1000 N·m (conf/experiment/table1.yaml); the plan check
+    # with no options must judge the plan file by the same bounds and say so.
+    from contactplan.jobs.manipulation import Components, plan_task
+    from contactplan.plans.__main__ import main
+
+    comp = Components(None, DirectSearch(), MIQP(force_tol=1000.0, torque_tol=1000.0), planner="direct+miqp")
+    path = tmp_path / "plan.json"
+    row = plan_task(
+        _slide_task(), comp, np.random.default_rng(0), force_tol=1000.0, torque_tol=1000.0, plan_path=path
+    )
+    assert row["success"] and row["valid"]
+    assert row["force_error"] > FORCE_TOL  # a plan the default bounds would reject
+    assert main(["check", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "plan.json: OK" in out and "force_tol = 1000 N (plan), torque_tol = 1000 N·m (plan)" in out
+    assert main(["check", str(path), f"--force-tol={FORCE_TOL}", f"--torque-tol={TORQUE_TOL}"]) == 1
+    assert "INVALID" in capsys.readouterr().out
 
 
 @pytest.mark.skipif(importlib.util.find_spec("gurobipy") is not None, reason="gurobipy is installed")

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from contactplan.plan import check_manipulation_plan, manipulation_residuals
+from contactplan.plans import check_manipulation_plan, manipulation_residuals
 from contactplan.problems.cube.problem import CubeProblem, plan_json
 from contactplan.solvers.object_admm import ObjectADMM
 

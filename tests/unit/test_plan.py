@@ -5,13 +5,14 @@ from __future__ import annotations
 import copy
 import json
 import math
+import os
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from contactplan.plan import (
+from contactplan.plans import (
     MANIPULATION_SCHEMA,
     STEPPING_STONES_SCHEMA,
     PlanFormatError,
@@ -21,12 +22,15 @@ from contactplan.plan import (
     check_stepping_stones_plan,
     is_feasible_plan,
     load_plan,
-    main,
     manipulation_residuals,
     save_plan,
 )
+from contactplan.plans.__main__ import main
 
-FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
+REPO = Path(__file__).resolve().parents[2]
+FIXTURES = REPO / "tests" / "fixtures"
+# The shared folder beside the repository (the layout CI checks out): the format pages and their examples.
+SHARED_EXAMPLES = REPO.parent / "shared" / "schemas" / "examples"
 MANIP_FILE = FIXTURES / "manipulation_plan_slide.json"
 STONES_FILE = FIXTURES / "stepping_stones_plan_forward.json"
 TOLS = {"force_tol": 0.005, "torque_tol": 0.0005}
@@ -58,11 +62,31 @@ def _free() -> dict:
 
 
 def test_fixtures_are_the_shared_examples():
-    shared = Path("/work/shared/schemas/examples")
-    if not shared.is_dir():
-        pytest.skip("shared examples not present")
+    if not SHARED_EXAMPLES.is_dir():
+        # On CI the shared folder is checked out beside the repository: its absence is a failure there.
+        assert not os.environ.get("CI"), f"CI is set but {SHARED_EXAMPLES} (../shared) is missing"
+        pytest.skip(f"{SHARED_EXAMPLES} not present (set CI=1 to make this a failure)")
     for name in (MANIP_FILE.name, STONES_FILE.name):
-        assert json.loads((FIXTURES / name).read_text()) == json.loads((shared / name).read_text())
+        assert json.loads((FIXTURES / name).read_text()) == json.loads((SHARED_EXAMPLES / name).read_text())
+
+
+def test_a_missing_shared_folder_skips_locally_and_fails_on_ci(monkeypatch, tmp_path):
+    import sys
+
+    monkeypatch.setattr(sys.modules[__name__], "SHARED_EXAMPLES", tmp_path / "absent")
+    monkeypatch.delenv("CI", raising=False)
+    with pytest.raises(pytest.skip.Exception):
+        test_fixtures_are_the_shared_examples()
+    monkeypatch.setenv("CI", "1")
+    with pytest.raises(AssertionError, match="CI is set"):
+        test_fixtures_are_the_shared_examples()
+
+
+def test_docs_examples_are_the_fixtures():
+    for name in (MANIP_FILE.name, STONES_FILE.name):
+        assert json.loads((REPO / "docs" / "examples" / name).read_text()) == json.loads(
+            (FIXTURES / name).read_text()
+        )
 
 
 def test_manipulation_example_is_valid(manip):
@@ -638,3 +662,156 @@ def test_cli(manip, tmp_path, capsys):
     (tmp_path / "x.json").write_text("[]")
     assert main(["check", str(tmp_path / "x.json")]) == 1
     assert "x.json: ERROR" in capsys.readouterr().out
+
+
+def test_cli_uses_the_bounds_recorded_in_the_plan(manip, tmp_path, capsys):
+    # A plan judged at lifted bounds (Table 1's MIQP: 1000 N, 1000 N·m): every rule holds, the residuals are
+    # far above the default bounds. A heavier object than its forces hold: e_f = 0.5 kg * 9.81 m/s^2.
+    manip["object"]["mass"] += 0.5
+    e_f, e_t = manipulation_residuals(manip)
+    assert e_f.mean() > 1.0
+    manip["reported"].update(force_error=float(e_f.mean()), torque_error=float(e_t.mean()))
+    unjudged = save_plan(manip, tmp_path / "unjudged.json")
+    manip["reported"].update(force_tol=1000.0, torque_tol=1000.0)
+    judged = save_plan(manip, tmp_path / "judged.json")
+
+    assert main(["check", str(judged)]) == 0
+    out = capsys.readouterr().out
+    assert "judged.json: OK" in out
+    assert "force_tol = 1000 N (plan)" in out and "torque_tol = 1000 N·m (plan)" in out
+    # without a recorded bound: the default, and the output says so
+    assert main(["check", str(unjudged)]) == 1
+    out = capsys.readouterr().out
+    assert "unjudged.json: INVALID" in out and "[force residual]" in out
+    assert "force_tol = 0.005 N (default)" in out and "torque_tol = 0.0005 N·m (default)" in out
+    # an option overrides the plan's bound, one bound at a time
+    assert main(["check", str(judged), "--force-tol", "0.005"]) == 1
+    out = capsys.readouterr().out
+    assert "force_tol = 0.005 N (command line)" in out and "torque_tol = 1000 N·m (plan)" in out
+    assert check_plan(manip) == [] and check_plan(manip, force_tol=0.005) != []
+
+
+def test_cli_names_the_stepping_stone_bound_and_refuses_a_bad_recorded_one(stones, tmp_path, capsys):
+    assert main(["check", str(STONES_FILE)]) == 0
+    assert "dynamics_tol = 0.001 (default)" in capsys.readouterr().out
+    stones["reported"]["dynamics_tol"] = 1e-4
+    path = save_plan(stones, tmp_path / "tight.json")
+    main(["check", str(path)])
+    assert "dynamics_tol = 0.0001 (plan)" in capsys.readouterr().out
+    stones["reported"]["dynamics_tol"] = -1.0
+    path = save_plan(stones, tmp_path / "bad_tol.json")
+    assert main(["check", str(path)]) == 1
+    assert "bad_tol.json: ERROR reported.dynamics_tol must be a positive number" in capsys.readouterr().out
+
+
+def test_old_entry_point_still_checks(tmp_path):
+    import subprocess
+    import sys
+
+    run = subprocess.run(
+        [sys.executable, "-m", "contactplan.plan", "check", str(MANIP_FILE)],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+    )
+    assert run.returncode == 0, run.stdout + run.stderr
+    assert "OK (bounds: force_tol = 0.005 N (default)" in run.stdout
+    from contactplan import plan as old
+
+    assert old.check_manipulation_plan is check_manipulation_plan and old.main is main
+
+
+# ---------------------------------------------------------------------------------------------------------
+# The writers
+# ---------------------------------------------------------------------------------------------------------
+
+
+def _manipulation_writer_args(plan: dict) -> dict:
+    """The plain values of a manipulation plan, as its writer takes them."""
+    task, obj, traj = plan["task"], plan["object"], plan["trajectory"]
+    contacts = plan["contacts"]
+    n_steps, n_fingers = len(contacts), len(contacts[0])
+    surfaces = np.full((n_steps, n_fingers), -1)
+    points, forces = np.zeros((n_steps, n_fingers, 3)), np.zeros((n_steps, n_fingers, 3))
+    for t, step in enumerate(contacts):
+        for i, c in enumerate(step):
+            if c["surface"] is not None:
+                surfaces[t, i], points[t, i], forces[t, i] = c["surface"], c["point"], c["force"]
+    corners = [e["point"] for e in plan["environment_contacts"][0]]
+    assert all([e["point"] for e in step] == corners for step in plan["environment_contacts"])
+    return dict(
+        primitives=task["primitives"],
+        seed=task["seed"],
+        dt=task["dt"],
+        contact_duration=task["contact_duration"],
+        key_poses=task["key_poses"],
+        **{k: obj[k] for k in ("size", "mass", "inertia", "mu", "mu_env", "gravity")},
+        surfaces=plan["surfaces"],
+        **traj,
+        finger_surfaces=surfaces,
+        finger_points=points,
+        finger_forces=forces,
+        env_points=corners,
+        env_forces=[[e["force"] for e in step] for step in plan["environment_contacts"]],
+        env_active=np.ones((n_steps, len(corners)), dtype=bool),
+        env_slide=[[e["mode"] == "slide" for e in step] for step in plan["environment_contacts"]],
+        feasible=plan["reported"]["feasible"],
+        force_residual=np.zeros(n_steps),
+        torque_residual=np.zeros(n_steps),
+        solve_time_s=plan["reported"]["solve_time_s"],
+        planner=plan["reported"]["planner"],
+    )
+
+
+def test_manipulation_writer_reproduces_the_example(manip, tmp_path):
+    from contactplan.plans import manipulation_plan
+
+    plan = manipulation_plan(**_manipulation_writer_args(manip), force_tol=1000.0, torque_tol=1000.0)
+    for key in manip:
+        if key != "reported":
+            assert plan[key] == manip[key], key
+    assert plan["reported"] == {
+        **manip["reported"],
+        "force_error_max": 0.0,
+        "torque_error_max": 0.0,
+        "force_tol": 1000.0,
+        "torque_tol": 1000.0,
+    }
+    assert load_plan(save_plan(plan, tmp_path / "p.json")) == plan
+    with pytest.raises(ValueError, match="force_tol must be a positive number"):
+        manipulation_plan(**_manipulation_writer_args(manip), force_tol=0.0)
+    args = _manipulation_writer_args(manip)
+    args["finger_points"] = np.zeros((3, 2, 3))
+    with pytest.raises(ValueError, match="finger_points must have shape 10x2x3"):
+        manipulation_plan(**args)
+
+
+def test_stepping_stones_writer_reproduces_the_example_and_lays_out_the_last_knot(stones):
+    from contactplan.plans import stepping_stones_plan
+
+    common = dict(
+        terrain=stones["terrain"],
+        start=stones["start"],
+        goal=stones["goal"],
+        jumps=stones["jumps"],
+        robot_name=stones["robot"]["name"],
+        robot_mass=stones["robot"]["mass"],
+        gait=stones["gait"],
+        reported=stones["reported"],
+        execution=stones["execution"],
+    )
+    cen = stones["centroidal"]
+    assert stepping_stones_plan(**common, centroidal=cen) == stones
+    # transitions (K - 1) instead of knots: the writer adds the last knot, same contact and feet, no force
+    per_transition = {k: v[:-1] if k in ("contact", "feet", "forces") else v for k, v in cen.items()}
+    del per_transition["time"]  # knot_dt apart from 0
+    plan = stepping_stones_plan(**common, centroidal=per_transition, dynamics_tol=1e-3)
+    out = plan["centroidal"]
+    assert out["contact"][-1] == cen["contact"][-2] and out["feet"][-1] == cen["feet"][-2]
+    assert np.all(np.asarray(out["forces"][-1]) == 0.0)
+    assert np.allclose(out["time"], cen["time"], atol=1e-12)
+    assert plan["reported"]["dynamics_tol"] == 1e-3
+    with pytest.raises(ValueError, match="gait.mu"):
+        stepping_stones_plan(**{**common, "gait": {k: v for k, v in stones["gait"].items() if k != "mu"}})
+    with pytest.raises(ValueError, match=r"jumps\[1\] must be 4 stone ids"):
+        stepping_stones_plan(**{**common, "jumps": [stones["start"], [1, 2, 3]]})

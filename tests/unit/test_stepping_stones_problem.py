@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from contactplan.plan import check_stepping_stones_plan, load_plan, save_plan
+from contactplan.plans import check_stepping_stones_plan, load_plan, save_plan
 from contactplan.problems.stepping_stones.problem import SteppingStonesProblem, plan_json, shaping
 from contactplan.problems.stepping_stones.terrain import load_terrain
 from contactplan.registry import PROBLEMS

@@ -277,80 +277,58 @@ class CubeProblem:
         )
 
 
-def plan_json(task: CubeTask, solution: Any, *, planner: str, solve_time_s: float, feasible: bool) -> dict:
-    """The plan in the format of ``schemas/manipulation_plan.md`` (forces world frame, points object frame).
+def plan_json(
+    task: CubeTask,
+    solution: Any,
+    *,
+    planner: str,
+    solve_time_s: float,
+    feasible: bool,
+    force_tol: float | None = None,
+    torque_tol: float | None = None,
+    reported: Mapping[str, Any] | None = None,
+) -> dict:
+    """The plan of ``solution`` for ``task`` in the manipulation plan format, written by
+    :func:`contactplan.plans.manipulation_plan` (forces world frame, points object frame).
 
     ``reported.force_error`` / ``torque_error`` are the means over steps of the solver's true residuals
-    (N, N·m); ``*_max`` the worst step.
+    (N, N·m); ``*_max`` the worst step; ``force_tol`` / ``torque_tol`` the bounds the plan is judged by,
+    where given; ``reported`` adds keys after ``solver_iterations``.
     """
-    from contactplan.plan import MANIPULATION_SCHEMA
+    from contactplan.plans import manipulation_plan
 
     tr, box, dyn = task.trajectory, task.box, task.dynamics
-    contacts = []
-    for t in range(tr.n_steps):
-        step = []
-        for i in range(solution.surfaces.shape[1]):
-            s = int(solution.surfaces[t, i])
-            if s == FREE:
-                step.append({"surface": None, "point": None, "force": None})
-            else:
-                step.append(
-                    {
-                        "surface": s,
-                        "point": solution.points[t, i].tolist(),
-                        "force": solution.forces[t, i].tolist(),
-                    }
-                )
-        contacts.append(step)
-    env = [
-        [
-            {
-                "point": box.corners[c].tolist(),
-                "force": solution.env_forces[t, c].tolist(),
-                "mode": "slide" if dyn.env_slide[t, c] else "stick",
-            }
-            for c in range(box.corners.shape[0])
-            if dyn.env_active[t, c]
-        ]
-        for t in range(tr.n_steps)
-    ]
-    return {
-        "schema": MANIPULATION_SCHEMA,
-        "task": {
-            "primitives": list(task.primitives),
-            "seed": task.seed,
-            "dt": tr.dt,
-            "contact_duration": tr.contact_duration,
-            "initial_pose": tr.key_poses[0].tolist(),
-            "goal_pose": tr.key_poses[-1].tolist(),
-            "key_poses": tr.key_poses.tolist(),
-        },
-        "object": {
-            "size": list(box.size),
-            "mass": box.mass,
-            "inertia": box.inertia.tolist(),
-            "mu": box.mu,
-            "mu_env": box.mu_env,
-            "gravity": [0.0, 0.0, -box.gravity],
-        },
-        "surfaces": box.surfaces_json(),
-        "trajectory": {
-            "pose": tr.pose.tolist(),
-            "linear_velocity": tr.v.tolist(),
-            "angular_velocity": tr.w.tolist(),
-            "linear_acceleration": tr.a.tolist(),
-            "angular_acceleration": tr.dw.tolist(),
-        },
-        "contacts": contacts,
-        "environment_contacts": env,
-        "reported": {
-            "feasible": bool(feasible),
-            "force_error": float(np.mean(solution.force_residual)),
-            "torque_error": float(np.mean(solution.torque_residual)),
-            "force_error_max": float(np.max(solution.force_residual)),
-            "torque_error_max": float(np.max(solution.torque_residual)),
-            "solve_time_s": float(solve_time_s),
-            "planner": planner,
-            "solver_iterations": int(solution.iterations),
-        },
-    }
+    return manipulation_plan(
+        primitives=task.primitives,
+        seed=task.seed,
+        dt=tr.dt,
+        contact_duration=tr.contact_duration,
+        key_poses=tr.key_poses,
+        size=box.size,
+        mass=box.mass,
+        inertia=box.inertia,
+        mu=box.mu,
+        mu_env=box.mu_env,
+        gravity=[0.0, 0.0, -box.gravity],
+        surfaces=box.surfaces_json(),
+        pose=tr.pose,
+        linear_velocity=tr.v,
+        angular_velocity=tr.w,
+        linear_acceleration=tr.a,
+        angular_acceleration=tr.dw,
+        finger_surfaces=solution.surfaces,  # FREE (-1) for a free finger
+        finger_points=solution.points,
+        finger_forces=solution.forces,
+        env_points=box.corners,
+        env_forces=solution.env_forces,
+        env_active=dyn.env_active,
+        env_slide=dyn.env_slide,
+        feasible=feasible,
+        force_residual=solution.force_residual,
+        torque_residual=solution.torque_residual,
+        solve_time_s=solve_time_s,
+        planner=planner,
+        force_tol=force_tol,
+        torque_tol=torque_tol,
+        reported={"solver_iterations": int(solution.iterations), **(reported or {})},
+    )

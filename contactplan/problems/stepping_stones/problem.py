@@ -13,7 +13,6 @@ import numpy as np
 
 from contactplan.problems.base import Evaluation
 from contactplan.problems.stepping_stones.terrain import (
-    FEET,
     Stance,
     Terrain,
     check_terrain_params,
@@ -28,10 +27,6 @@ __all__ = ["SteppingStonesProblem", "SteppingStonesTask", "plan_json", "shaping"
 
 State = tuple[Stance, ...]
 TERMINAL_REWARDS = ("binary", "shaped")
-_GAIT_KEYS = ("name", "period", "stance_fraction", "knot_dt", "mu")
-_REPORTED_KEYS = ("found", "solve_time_s", "dynamic_checks", "planner")
-_CENTROIDAL_KEYS = ("time", "com", "com_velocity", "angular_momentum", "contact", "feet", "forces")
-_EXECUTION_KEYS = ("simulator", "dt", "success", "duration_s", "base", "final_feet_stones")
 _ELLIPSE_SLACK = 1e-9  # a stone exactly on an ellipse (alpha = 0 grids) counts as inside
 
 
@@ -356,28 +351,6 @@ class SteppingStonesProblem:
         return self.task(load_terrain(path))
 
 
-def _plain(value: Any) -> Any:
-    """Numpy arrays and scalars (nested in dicts and lists) to plain Python values."""
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, Mapping):
-        return {str(k): _plain(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(v) for v in value]
-    return value
-
-
-def _section(value: Mapping[str, Any] | None, keys: Sequence[str], name: str) -> dict[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ValueError(f"plan_json: {name} must be a mapping with keys {', '.join(keys)}")
-    missing = [k for k in keys if k not in value]
-    if missing:
-        raise ValueError(f"plan_json: {name} lacks the key(s) {', '.join(f'{name}.{k}' for k in missing)}")
-    return _plain(value)
-
-
 def plan_json(
     task: SteppingStonesTask,
     jumps: Sequence[Sequence[int]],
@@ -387,52 +360,33 @@ def plan_json(
     reported: Mapping[str, Any],
     robot_mass: float,
     gait: Mapping[str, Any],
+    dynamics_tol: float | None = None,
 ) -> dict:
-    """The plan in the format of ``schemas/stepping_stones_plan.md`` (world frame, SI units).
+    """The plan on ``task``'s terrain in the stepping-stone plan format, written by
+    :func:`contactplan.plans.stepping_stones_plan` (see it for the sections; world frame, SI units).
 
     Args:
-        task: the task planned.
+        task: the task planned (its terrain, start, goal and robot name).
         jumps: every stance (FL, FR, HL, HR stone ids), start repetitions included (``task.jump_list``).
-        centroidal: optional trajectory (``time`` (K,), ``com`` / ``com_velocity`` / ``angular_momentum``
-            (K, 3), ``contact`` (K, 4) bool, ``feet`` / ``forces`` (K, 4, 3); m, m/s, N·m·s, N).
-        execution: optional physics run (``simulator``, ``dt``, ``success``, ``duration_s``, ``base``
-            (S, 8) [t, x, y, z, qx, qy, qz, qw], ``final_feet_stones``).
-        reported: ``found``, ``solve_time_s``, ``dynamic_checks``, ``planner`` and any extra keys.
+        centroidal, execution, reported, gait, dynamics_tol: as ``stepping_stones_plan`` takes them.
         robot_mass: kg, the mass the planner used.
-        gait: ``name``, ``period``, ``stance_fraction``, ``knot_dt``, ``mu`` and any extra keys.
 
     Raises:
         ValueError: a section lacks a required key (named), or a stance is not 4 stone ids.
     """
-    from contactplan.plan import STEPPING_STONES_SCHEMA
+    from contactplan.plans import stepping_stones_plan
 
     ter = task.terrain
-    stances = []
-    for k, stance in enumerate(jumps):
-        ids = [int(s) for s in stance]
-        if len(ids) != 4:
-            raise ValueError(
-                f"plan_json: jumps[{k}] must be 4 stone ids (FL, FR, HL, HR), got {list(stance)}"
-            )
-        stances.append(ids)
-    if not robot_mass > 0:
-        raise ValueError(f"plan_json: robot_mass must be > 0 (kg), got {robot_mass}")
-    plan: dict[str, Any] = {
-        "schema": STEPPING_STONES_SCHEMA,
-        "terrain": terrain_json(ter),
-        "robot": {
-            "name": getattr(task.robot, "name", "solo12"),
-            "mass": float(robot_mass),
-            "feet": list(FEET),
-        },
-        "start": list(ter.start),
-        "goal": list(ter.goal),
-        "gait": _section(gait, _GAIT_KEYS, "gait"),
-        "jumps": stances,
-    }
-    if centroidal is not None:
-        plan["centroidal"] = _section(centroidal, _CENTROIDAL_KEYS, "centroidal")
-    if execution is not None:
-        plan["execution"] = _section(execution, _EXECUTION_KEYS, "execution")
-    plan["reported"] = _section(reported, _REPORTED_KEYS, "reported")
-    return plan
+    return stepping_stones_plan(
+        terrain=terrain_json(ter),
+        start=ter.start,
+        goal=ter.goal,
+        jumps=jumps,
+        robot_name=getattr(task.robot, "name", "solo12"),
+        robot_mass=robot_mass,
+        gait=gait,
+        centroidal=centroidal,
+        execution=execution,
+        reported=reported,
+        dynamics_tol=dynamics_tol,
+    )

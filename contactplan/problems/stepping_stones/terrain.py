@@ -33,7 +33,7 @@ FEET = ("FL", "FR", "HL", "HR")
 NOMINAL_OFFSETS = np.array([[1, 1], [1, -1], [-1, 1], [-1, -1]])
 TERRAIN_SCHEMA = "contactplan.stepping_stones_terrain/1"
 GOAL_ATTEMPTS = 100  # redraws of the removed stones before giving up on a goal
-_SEG_EPS = 1e-12  # m^2: cross products below this count as collinear (as in contactplan.plan)
+_SEG_EPS = 1e-12  # m^2: cross products below this count as collinear (as in contactplan.plans)
 
 Stance = tuple[int, int, int, int]
 
@@ -463,7 +463,7 @@ def terrain_json(terrain: Terrain) -> dict[str, Any]:
 
 def save_terrain(terrain: Terrain, path: str | os.PathLike) -> Path:
     """Writes ``terrain`` as JSON (atomically): ``{"schema", "terrain": {...}, "start", "goal"}``."""
-    from contactplan.plan import save_plan  # the atomic JSON writer, shared with plan files
+    from contactplan.plans import save_plan  # the atomic JSON writer, shared with plan files
 
     data = {
         "schema": TERRAIN_SCHEMA,
