@@ -53,7 +53,13 @@ def build_locomotion(cfg: DictConfig, problem_overrides: dict | None = None) -> 
 
 
 def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Generator) -> tuple[dict, dict]:
-    """Search one map; return (a table row, the plan dict in the stepping-stone format, or {} when none)."""
+    """Search one map; return (a table row, the plan dict in the stepping-stone format, or {} when none).
+
+    The row's ``success`` needs the search's verdict (``found``), the independent check of every rule of
+    the plan format (``valid``; ``violations`` holds the first broken rules) and, where the checker
+    executed the plan in physics, that execution's success (``exec_success``). A plan that is not
+    ``valid`` is written under ``rejected/`` by the jobs, never with the plans.
+    """
     t0 = time.perf_counter()
     result = comp.searcher.search(task, comp.solver, rng=rng)
     row: dict[str, Any] = {
@@ -67,7 +73,9 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
     row.update(_time_split(task.timing, result.time_s))
     ev = result.evaluation
     if result.state is None or ev is None or not task.at_goal(result.state):
-        row.update(found=False, exec_success=None, valid=False, jumps=0, reason="no plan at the goal")
+        row.update(
+            found=False, success=False, exec_success=None, valid=False, jumps=0, reason="no plan at the goal"
+        )
         return row, {}
     jumps = task.jump_list(result.state)
     execution = ev.solution
@@ -115,13 +123,18 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
         log.warning(
             "plan of map seed %s breaks the plan format: %s", task.terrain.seed, "; ".join(violations[:5])
         )
+    # Only a physics check executes the plan; the centroidal check has no execution to report.
+    exec_success = bool(execution.success) if hasattr(execution, "base") else None
+    detail = getattr(execution, "detail", "")
     row.update(
         found=result.status == "found",
-        # Only a physics check executes the plan; the centroidal check has no execution to report.
-        exec_success=bool(execution.success) if hasattr(execution, "base") else None,
+        # As for the cube (jobs/manipulation.py): the search's verdict, the independent check of the plan
+        # file, and where the plan was executed, the execution to the goal.
+        success=result.status == "found" and not violations and exec_success is not False,
+        exec_success=exec_success,
         valid=not violations,
         jumps=len(jumps) - 1,
-        reason=getattr(execution, "reason", ""),
+        reason=getattr(execution, "reason", "") + (f" ({detail})" if detail else ""),
         peak_torque_Nm=getattr(execution, "peak_torque", float("nan")),
         total_time_s=time.perf_counter() - t0,
         violations="; ".join(violations[:3]),

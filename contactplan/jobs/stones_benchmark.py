@@ -13,7 +13,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from contactplan.config import require
 from contactplan.jobs.locomotion import TIMING_COLUMNS, build_locomotion, plan_stones_task
-from contactplan.jobs.stones_plan import PLAN_COLUMNS
+from contactplan.jobs.stones_plan import PLAN_COLUMNS, plan_folder
 from contactplan.jobs.trials import task_seed, write_table
 from contactplan.plans import save_plan
 from contactplan.registry import JOBS
@@ -21,7 +21,7 @@ from contactplan.registry import JOBS
 log = logging.getLogger(__name__)
 
 
-TRIAL_COLUMNS = ["setting", "trial", *PLAN_COLUMNS]
+TRIAL_COLUMNS = ["setting", "trial", *PLAN_COLUMNS, "plan_file"]
 SUMMARY_COLUMNS = [
     "setting",
     "maps",
@@ -58,8 +58,9 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
     """``trials`` seeded maps per setting of ``job.settings`` (problem overrides, e.g. α): search + execution.
 
     Map t of setting g is drawn from SeedSequence([seed, g, t]). Writes ``trials.{csv,md,jsonl}``,
-    ``summary.{csv,md}``, ``timing.{csv,md}`` (where the time goes) and ``plans/<setting>/trial_XXX.json``.
-    Metrics per setting S:
+    ``summary.{csv,md}``, ``timing.{csv,md}`` (where the time goes) and ``plans/<setting>/trial_XXX.json``
+    (``rejected/<setting>/trial_XXX.json`` for a plan that breaks a rule of the plan format; the trial's
+    ``plan_file`` says which). A map counts as solved when its row's ``success`` holds. Metrics per setting S:
     ``S/success_rate``, ``S/time_median_s``, ``S/time_worst_s``, ``S/checks_median``, ``S/checks_worst``.
     """
     trials = int(cfg.trials)
@@ -84,8 +85,13 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
             rng = np.random.default_rng(task_seed(cfg.seed, 1000 + g, t))
             row, plan = plan_stones_task(task, comp, rng)
             row.update(setting=setting, trial=t)
+            row["plan_file"] = ""
             if plan:
-                save_plan(plan, run_dir / "plans" / setting / f"trial_{t:03d}.json")
+                rel = Path(plan_folder(row)) / setting / f"trial_{t:03d}.json"
+                save_plan(plan, run_dir / rel)
+                row["plan_file"] = str(rel)
+                if not row["valid"]:
+                    log.warning("%s map %d breaks the plan format: %s", setting, t, row["violations"])
             with open(jsonl, "a") as fh:
                 fh.write(json.dumps(row, default=float) + "\n")
             log.info(
@@ -119,11 +125,12 @@ def _timing_summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
 
 
 def _summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
-    """Success = a feasible plan found (with the physics checker: executed to the goal); times and checks
-    over all maps."""
+    """Success = the row's ``success``: a feasible plan found that passes the independent plan check (with
+    the physics checker: executed to the goal); jumps and torques over those maps, times and checks over
+    all maps."""
     times = np.array([r["time_s"] for r in rows])
     checks = np.array([r["checks"] for r in rows])
-    ok = [r for r in rows if r["found"]]
+    ok = [r for r in rows if r["success"]]
     return {
         "setting": setting,
         "maps": len(rows),

@@ -27,6 +27,7 @@ log = logging.getLogger(__name__)
 PLAN_COLUMNS = [
     "seed",
     "status",
+    "success",
     "found",
     "exec_success",
     "valid",
@@ -56,10 +57,12 @@ class StonesPlanJobConfig:
 def stones_plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """Plan and execute one map drawn from ``seed`` (or ``task_file``, a map file or a plan file).
 
-    Writes ``plans/plan.json`` (the stepping-stone plan format), ``terrain.png`` (top view with the
-    footholds), ``frames.png`` (a strip of the executed motion from the simulator's offscreen renderer,
-    where one exists) and ``plan.{md,csv}``. Metrics: ``plan/found``, ``exec/success``,
-    ``plan/solve_time_s``, ``plan/dynamic_checks``, ``plan/jumps``, ``exec/peak_torque_Nm``.
+    Writes ``plans/plan.json`` (the stepping-stone plan format; ``rejected/plan.json`` for a plan that
+    breaks a rule of the format), ``terrain.png`` (top view with the footholds), ``frames.png`` (a strip of
+    the executed motion from the simulator's offscreen renderer, where one exists) and ``plan.{md,csv}``.
+    Metrics: ``plan/success`` (found, valid and, with the physics check, executed to the goal: see
+    ``plan_stones_task``), ``plan/found``, ``plan/valid``, ``exec/success``, ``plan/solve_time_s``,
+    ``plan/dynamic_checks``, ``plan/jumps``, ``exec/peak_torque_Nm``.
     """
     from contactplan.viz.stepping_stones import plot_terrain
 
@@ -73,7 +76,7 @@ def stones_plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str,
         task.terrain, run_dir / "terrain.png", jumps=plan.get("jumps"), title=f"map seed {task.terrain.seed}"
     )
     if plan:
-        save_plan(plan, run_dir / "plans" / "plan.json")
+        save_plan(plan, run_dir / plan_folder(row) / "plan.json")
         if cfg.job.frames and hasattr(comp.checker, "executor"):
             _frame_strip(comp, task, plan["jumps"], run_dir / "frames.png", cfg.job.frame_every_s)
     log.info(
@@ -85,7 +88,10 @@ def stones_plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str,
             row["exec_success"], f"failed ({row.get('reason')})"
         ),
     )
+    if plan and not row["valid"]:
+        log.warning("the plan breaks the plan format, written to rejected/: %s", row["violations"])
     return {
+        "plan/success": float(row["success"]),
         "plan/found": float(row["found"]),
         "exec/success": float("nan") if row["exec_success"] is None else float(row["exec_success"]),
         "plan/valid": float(row["valid"]),
@@ -94,6 +100,12 @@ def stones_plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str,
         "plan/jumps": float(row["jumps"]),
         "exec/peak_torque_Nm": float(row.get("peak_torque_Nm", float("nan"))),
     }
+
+
+def plan_folder(row: dict[str, Any]) -> str:
+    """Where a planned map's file goes in the run directory: ``plans``, or ``rejected`` when the plan
+    breaks a rule of the plan format (so that ``plans/`` only ever holds valid plans)."""
+    return "plans" if row["valid"] else "rejected"
 
 
 def _frame_strip(comp: LocomotionComponents, task: Any, jumps: list, path: Path, every_s: float) -> None:

@@ -22,6 +22,7 @@ def test_stones_plan_writes_a_plan_that_validates(tmp_path: Path):
     run = run_contactplan(*CENTROIDAL, "seed=3", run_dir=tmp_path / "r")
     m = run.metrics
     assert m["plan/found"] == 1.0 and m["plan/valid"] == 1.0 and m["plan/dynamic_checks"] >= 1
+    assert m["plan/success"] == 1.0 and not (tmp_path / "r" / "rejected").exists()
     assert np.isnan(m["exec/success"])  # no physics check, no execution to report
     plan = load_plan(tmp_path / "r" / "plans" / "plan.json")
     assert check_stepping_stones_plan(plan, dynamics_tol=1e-3) == []
@@ -80,6 +81,7 @@ def test_stones_benchmark_writes_tables_per_setting(tmp_path: Path):
             assert check_stepping_stones_plan(plan) == []
     rows = [json.loads(line) for line in (tmp_path / "r" / "trials.jsonl").read_text().splitlines()]
     assert len(rows) == 4 and len({r["seed"] for r in rows}) == 4
+    assert all(r["success"] and r["plan_file"].startswith("plans") for r in rows)
     assert "success_rate" in (tmp_path / "r" / "summary.md").read_text()
     assert "mpc_ms_per_solve" in (tmp_path / "r" / "timing.md").read_text()
     assert all(r["tree_s"] >= 0 and r["pruning_s"] > 0 for r in rows)
@@ -90,6 +92,7 @@ def test_stones_plan_finds_and_executes_a_plan_in_physics(tmp_path: Path, simula
     run = run_contactplan("+experiment=stones_plan", f"simulator={simulator}", run_dir=tmp_path / "r")
     m = run.metrics
     assert m["plan/found"] == 1.0 and m["exec/success"] == 1.0 and m["plan/valid"] == 1.0
+    assert m["plan/success"] == 1.0
     assert 0 < m["exec/peak_torque_Nm"] <= 10.0  # within the robot's torque limit
     plan = load_plan(tmp_path / "r" / "plans" / "plan.json")
     assert check_stepping_stones_plan(plan) == []
