@@ -2,11 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from contactplan.config import at_least, configure, positive, require
 from contactplan.geometry import quat_to_matrix, skew
 from contactplan.registry import ROBOTS
 from contactplan.robots.assets import fingerpro_urdf
@@ -62,7 +63,38 @@ def box_signed_distance(points: np.ndarray, half_size: np.ndarray) -> np.ndarray
     return outside + inside
 
 
-@ROBOTS.register("two_fingers")
+@dataclass(frozen=True, kw_only=True)
+class TwoFingersConfig:
+    """Parameters of :class:`TwoFingerPlatform` (``robot=two_fingers``); see its Args."""
+
+    name: str = "two_fingers"
+    # World position (m) of each finger's finger_base_link (on its first joint's axis) and its yaw (deg):
+    # finger 0 (yaw 0) works from +y, finger 1 (yaw 180) from -y.
+    base_positions: list[list[Any]] = field(  # (2, 3) m; Any: OmegaConf refuses ints in nested lists
+        default_factory=lambda: [[-0.03, 0.0, 0.32], [0.03, 0.0, 0.32]]
+    )
+    base_yaws_deg: list[float] = field(default_factory=lambda: [0.0, 180.0])
+    ik_tolerance: float = 0.02  # m, a surface centre counts as reached within this distance
+    ik_damping: float = 1e-3  # eps of J^T (J J^T + eps I)^-1
+    ik_max_iters: int = 100  # damped Newton iterations per IK attempt
+    collision_depth: float = 0.03  # m, deepest allowed penetration of a non-tip link into the object
+
+    def __post_init__(self) -> None:
+        n = TwoFingerPlatform.n_fingers
+        positions = np.asarray(self.base_positions, dtype=float)
+        ok = positions.shape == (n, 3) and bool(np.all(np.isfinite(positions)))
+        require(
+            ok, "base_positions", f"must be {n} finite [x, y, z] positions (m), got {self.base_positions}"
+        )
+        yaws = np.asarray(self.base_yaws_deg, dtype=float)
+        ok = yaws.shape == (n,) and bool(np.all(np.isfinite(yaws)))
+        require(ok, "base_yaws_deg", f"must be {n} finite angles (deg), got {self.base_yaws_deg}")
+        positive(self, "ik_tolerance", "ik_damping")
+        at_least(self, 1, "ik_max_iters")
+        at_least(self, 0, "collision_depth")
+
+
+@ROBOTS.register("two_fingers", config=TwoFingersConfig)
 class TwoFingerPlatform:
     """Two 3-DoF FingerPro fingers (the TriFinger family) mounted above the cube workspace, facing each other.
 
@@ -88,6 +120,7 @@ class TwoFingerPlatform:
     problems are solved at once.
 
     Args:
+        cfg: the parameters below (``TwoFingersConfig``; or its keys as keywords).
         base_positions: (2, 3) world position of each finger's ``finger_base_link``, m.
         base_yaws_deg: (2,) rotation of each finger about the world z axis, deg.
         ik_tolerance: largest tip-to-target distance that counts as reached, m (SPEC: 0.02).
@@ -107,41 +140,13 @@ class TwoFingerPlatform:
 
     n_fingers: int = 2
 
-    def __init__(
-        self,
-        *,
-        base_positions: Sequence[Sequence[float]] = ((-0.03, 0.0, 0.32), (0.03, 0.0, 0.32)),
-        base_yaws_deg: Sequence[float] = (0.0, 180.0),
-        ik_tolerance: float = 0.02,
-        ik_damping: float = 1e-3,
-        ik_max_iters: int = 100,
-        collision_depth: float = 0.03,
-    ) -> None:
-        positions = np.asarray(base_positions, dtype=float)
-        if positions.shape != (self.n_fingers, 3) or not np.all(np.isfinite(positions)):
-            raise ValueError(
-                f"robot.base_positions must be {self.n_fingers} finite [x, y, z] positions (m), "
-                f"got {base_positions!r}"
-            )
-        yaws = np.asarray(base_yaws_deg, dtype=float)
-        if yaws.shape != (self.n_fingers,) or not np.all(np.isfinite(yaws)):
-            raise ValueError(
-                f"robot.base_yaws_deg must be {self.n_fingers} finite angles (deg), got {base_yaws_deg!r}"
-            )
-        for key, value in (("ik_tolerance", ik_tolerance), ("ik_damping", ik_damping)):
-            if not np.isfinite(value) or value <= 0:
-                raise ValueError(f"robot.{key} must be > 0, got {value!r}")
-        if isinstance(ik_max_iters, bool) or int(ik_max_iters) != ik_max_iters or ik_max_iters < 1:
-            raise ValueError(f"robot.ik_max_iters must be an integer >= 1, got {ik_max_iters!r}")
-        if not np.isfinite(collision_depth) or collision_depth < 0:
-            raise ValueError(f"robot.collision_depth must be >= 0, got {collision_depth!r}")
-
-        self.base_positions = positions
-        self.base_yaws_deg = yaws
-        self.ik_tolerance = float(ik_tolerance)
-        self.ik_damping = float(ik_damping)
-        self.ik_max_iters = int(ik_max_iters)
-        self.collision_depth = float(collision_depth)
+    def __init__(self, cfg: TwoFingersConfig | None = None, **params: Any) -> None:
+        cfg = configure(TwoFingersConfig, cfg, params)
+        self.cfg = cfg
+        self.base_positions = np.asarray(cfg.base_positions, dtype=float)
+        self.base_yaws_deg = np.asarray(cfg.base_yaws_deg, dtype=float)
+        self.ik_tolerance, self.ik_damping = cfg.ik_tolerance, cfg.ik_damping
+        self.ik_max_iters, self.collision_depth = cfg.ik_max_iters, cfg.collision_depth
 
         self._load_models()
         self.q_nominal = np.tile(np.array(_Q_NOMINAL), (self.n_fingers, 1))

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -162,28 +163,20 @@ def test_opposite_faces_for_a_squeeze(robot: TwoFingerPlatform, xy: tuple[float,
 
 
 def test_registry_builds_from_yaml() -> None:
+    from component_options import composed_option
     from omegaconf import OmegaConf
 
     from contactplan.registry import ROBOTS
+    from contactplan.robots.two_fingers import TwoFingersConfig
 
-    cfg = OmegaConf.load(CONF)
+    cfg = composed_option("robot", "two_fingers")
     assert cfg.name == "two_fingers"
     robot = ROBOTS.build(cfg)
     assert isinstance(robot, TwoFingerPlatform)
     np.testing.assert_allclose(robot.base_positions, OmegaConf.to_container(cfg.base_positions))
     assert robot.ik_tolerance == cfg.ik_tolerance and robot.collision_depth == cfg.collision_depth
-    # Every constructor key is in the YAML with its default.
-    import inspect
-
-    defaults = {
-        k: v.default
-        for k, v in inspect.signature(TwoFingerPlatform).parameters.items()
-        if v.kind is inspect.Parameter.KEYWORD_ONLY
-    }
-    plain = OmegaConf.to_container(cfg)
-    assert set(plain) - {"name"} == set(defaults)
-    for key, value in defaults.items():
-        np.testing.assert_allclose(np.asarray(plain[key], dtype=float), np.asarray(value, dtype=float))
+    # The composed option is the typed config's defaults, key for key.
+    assert OmegaConf.to_container(cfg) == dataclasses.asdict(TwoFingersConfig())
 
 
 @pytest.mark.parametrize(
@@ -198,8 +191,10 @@ def test_registry_builds_from_yaml() -> None:
     ],
 )
 def test_bad_values_name_the_key(kwargs: dict, key: str) -> None:
-    with pytest.raises(ValueError, match=key):
-        TwoFingerPlatform(**kwargs)
+    from contactplan.registry import ROBOTS
+
+    with pytest.raises(ValueError, match=f"^{key} "):
+        ROBOTS.build({"name": "two_fingers", **kwargs}, path="robot")
 
 
 @pytest.mark.parametrize("angle", [-45.0, 30.0, 45.0])
