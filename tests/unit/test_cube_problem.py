@@ -1,5 +1,7 @@
 """The cube problem: bad config is refused; the search plans every primitive and the plans validate."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -23,7 +25,11 @@ from contactplan.solvers.object_admm import ObjectADMM
     ],
 )
 def test_bad_values_are_refused_naming_the_key(kwargs, key):
-    with pytest.raises(ValueError, match=key):
+    from contactplan.registry import PROBLEMS
+
+    with pytest.raises(ValueError, match=f"^{re.escape(key)} "):
+        PROBLEMS.build({"name": "cube", **kwargs}, path="problem")
+    with pytest.raises(ValueError, match=f"^{re.escape(key.removeprefix('problem.'))} "):
         CubeProblem(**kwargs)
 
 

@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from contactplan.config import at_least, configure, one_of, positive, require
 from contactplan.geometry import pose_to_matrix
 from contactplan.problems.base import Evaluation
 from contactplan.problems.cube.box import Box
@@ -142,89 +143,100 @@ class CubeTask:
         return self._reach[segment]
 
 
-@PROBLEMS.register("cube")
+@dataclass(frozen=True, kw_only=True)
+class CubeProblemConfig:
+    """Parameters of :class:`CubeProblem` (``problem=cube``; paper sec. 5, SPEC "Manipulation"). m, kg, s."""
+
+    name: str = "cube"
+    size: tuple[float, float, float] = (0.1, 0.1, 0.1)  # m, box edges
+    mass: float = 0.5  # kg
+    mu: float = 0.8  # finger-object friction
+    mu_env: float = 0.8  # object-ground friction (the reference code used 0.5)
+    gravity: float = 9.81  # m/s^2
+    surface_margin: float = 0.8  # an 8 cm square contact surface on each 10 cm face
+    dt: float = 0.1  # s per step
+    contact_duration: int = 1  # d: steps each mode lasts
+    horizon: int | None = None  # optional check: T = n_primitives * (static_modes + moving_modes) * d
+    primitives: list[str] = field(default_factory=lambda: ["S"])  # concatenated: [SC, SC]
+    static_modes: int = 3
+    moving_modes: int = 7
+    # Uniform ranges of each primitive's parameters (relative to the current pose); unnamed ones keep
+    # motion.DEFAULT_RANGES (S: dy +-0.10 m; SC: dx, dy +-0.05 m, yaw +-45 deg; R: yaw +-90 deg;
+    # L: dz 0-0.10 m; P: pitch 0-45 deg).
+    primitive_ranges: dict[str, dict[str, Any]] = field(default_factory=dict)  # prim -> param -> [lo, hi]
+    initial_xy_range: float = 0.05  # m
+    initial_yaw_range_deg: float = 90.0
+    xy_bound: float = 0.08  # m, goals kept within +-xy_bound
+    reward_scale: float = 0.5  # N: partial credit exp(-residual / scale) per step of an infeasible plan
+    reward: str = "residual"  # residual | integration (the reference code's roll-forward reward)
+
+    def __post_init__(self) -> None:
+        positive(self, "mass", "mu", "gravity", "dt")
+        at_least(self, 0, "mu_env", "static_modes", "initial_xy_range", "initial_yaw_range_deg")
+        at_least(self, 1, "contact_duration", "moving_modes")
+        ok = len(self.size) == 3 and all(s > 0 for s in self.size)
+        require(ok, "size", f"must be 3 edge lengths > 0 (m), got {list(self.size)}")
+        ok = 0 < self.surface_margin <= 1
+        require(ok, "surface_margin", f"must be in (0, 1], got {self.surface_margin}")
+        check_primitives(self.primitives, "primitives")
+        one_of(self, "reward", ("residual", "integration"))
+        per_primitive = (self.static_modes + self.moving_modes) * self.contact_duration
+        if self.horizon is not None:
+            require(
+                self.horizon % self.contact_duration == 0,
+                "horizon",
+                f"= {self.horizon} is not a multiple of contact_duration = {self.contact_duration}",
+            )
+            require(
+                self.horizon == per_primitive * len(self.primitives),
+                "horizon",
+                f"= {self.horizon} does not match {len(self.primitives)} primitive(s) of "
+                f"(static_modes + moving_modes) * contact_duration = {per_primitive} steps",
+            )
+        for prim, bounds_of in self.primitive_ranges.items():
+            check_primitives([prim], "primitive_ranges")
+            for key, bounds in bounds_of.items():
+                allowed = PRIMITIVE_PARAMETERS[prim]
+                where = f"primitive_ranges.{prim}.{key}"
+                require(key in allowed, where, f"is not a parameter of {prim}; allowed: {', '.join(allowed)}")
+                ok = (
+                    isinstance(bounds, Sequence)
+                    and len(bounds) == 2
+                    and all(isinstance(b, (int, float)) for b in bounds)
+                    and bounds[0] <= bounds[1]
+                )
+                require(ok, where, f"must be [low, high], got {bounds!r}")
+
+
+@PROBLEMS.register("cube", config=CubeProblemConfig)
 class CubeProblem:
     """Two fingers and a box on a plane: draws or reads tasks and builds a :class:`CubeTask` for each.
 
     Units: m, kg, s, N; poses [x, y, z, qx, qy, qz, qw] in the world frame (z up, ground at z = 0).
     """
 
-    def __init__(
-        self,
-        *,
-        size: Sequence[float] = (0.1, 0.1, 0.1),
-        mass: float = 0.5,
-        mu: float = 0.8,
-        mu_env: float = 0.8,
-        gravity: float = 9.81,
-        surface_margin: float = 0.8,
-        dt: float = 0.1,
-        contact_duration: int = 1,
-        horizon: int | None = None,
-        primitives: Sequence[str] = ("S",),
-        static_modes: int = 3,
-        moving_modes: int = 7,
-        primitive_ranges: Mapping[str, Mapping[str, Sequence[float]]] | None = None,
-        initial_xy_range: float = 0.05,
-        initial_yaw_range_deg: float = 90.0,
-        xy_bound: float = 0.08,
-        reward_scale: float = 0.5,
-        reward: str = "residual",
-        robot: Any = None,
-    ) -> None:
+    def __init__(self, cfg: CubeProblemConfig | None = None, *, robot: Any = None, **params: Any) -> None:
+        cfg = configure(CubeProblemConfig, cfg, params)
+        self.cfg = cfg
         self.box = Box(
-            size=tuple(float(s) for s in size),
-            mass=float(mass),
-            mu=float(mu),
-            mu_env=float(mu_env),
-            gravity=float(gravity),
-            surface_margin=float(surface_margin),
+            size=tuple(float(s) for s in cfg.size),
+            mass=cfg.mass,
+            mu=cfg.mu,
+            mu_env=cfg.mu_env,
+            gravity=cfg.gravity,
+            surface_margin=cfg.surface_margin,
         )
-        if not (isinstance(contact_duration, int) and contact_duration >= 1):
-            raise ValueError(f"problem.contact_duration must be an integer >= 1, got {contact_duration!r}")
-        if static_modes < 0 or moving_modes < 1:
-            raise ValueError("problem.static_modes must be >= 0 and problem.moving_modes >= 1")
-        if dt <= 0:
-            raise ValueError(f"problem.dt must be > 0, got {dt}")
-        self.primitives = check_primitives(primitives)
-        per_primitive = (static_modes + moving_modes) * contact_duration
-        if horizon is not None:
-            if horizon % contact_duration:
-                raise ValueError(
-                    f"problem.horizon={horizon} is not a multiple of "
-                    f"problem.contact_duration={contact_duration}"
-                )
-            if horizon != per_primitive * len(self.primitives):
-                raise ValueError(
-                    f"problem.horizon={horizon} does not match {len(self.primitives)} primitive(s) of "
-                    f"(static_modes + moving_modes) * contact_duration = {per_primitive} steps"
-                )
+        self.primitives = list(cfg.primitives)
         ranges = {k: dict(v) for k, v in DEFAULT_RANGES.items()}
-        for prim, rng_cfg in (primitive_ranges or {}).items():
-            check_primitives([prim], "problem.primitive_ranges")
-            for key, bounds in rng_cfg.items():
-                allowed = PRIMITIVE_PARAMETERS[prim]
-                if key not in allowed:
-                    raise ValueError(
-                        f"problem.primitive_ranges.{prim}.{key} is not a parameter of {prim}; "
-                        f"allowed: {', '.join(allowed)}"
-                    )
-                if len(bounds) != 2 or not bounds[0] <= bounds[1]:
-                    raise ValueError(
-                        f"problem.primitive_ranges.{prim}.{key} must be [low, high], got {bounds}"
-                    )
+        for prim, bounds_of in cfg.primitive_ranges.items():
+            for key, bounds in bounds_of.items():
                 ranges[prim][key] = (float(bounds[0]), float(bounds[1]))
         self.ranges = ranges
-        self.dt, self.contact_duration = float(dt), int(contact_duration)
-        self.static_modes, self.moving_modes = int(static_modes), int(moving_modes)
-        self.initial_xy_range, self.initial_yaw_range_deg = (
-            float(initial_xy_range),
-            float(initial_yaw_range_deg),
-        )
-        self.xy_bound, self.reward_scale = float(xy_bound), float(reward_scale)
-        if reward not in ("residual", "integration"):
-            raise ValueError(f"problem.reward must be 'residual' or 'integration', got {reward!r}")
-        self.reward = reward
+        self.dt, self.contact_duration = cfg.dt, cfg.contact_duration
+        self.static_modes, self.moving_modes = cfg.static_modes, cfg.moving_modes
+        self.initial_xy_range, self.initial_yaw_range_deg = cfg.initial_xy_range, cfg.initial_yaw_range_deg
+        self.xy_bound, self.reward_scale = cfg.xy_bound, cfg.reward_scale
+        self.reward = cfg.reward
         self.robot = robot
 
     def sample_task(
