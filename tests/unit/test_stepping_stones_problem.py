@@ -6,7 +6,6 @@ import math
 
 import numpy as np
 import pytest
-from omegaconf import OmegaConf
 
 from contactplan.plans import check_stepping_stones_plan, load_plan, save_plan
 from contactplan.problems.stepping_stones.problem import SteppingStonesProblem, plan_json, shaping
@@ -99,15 +98,16 @@ def _crosses(xy):
     ],
 )
 def test_bad_values_are_refused_naming_the_key(kwargs, key):
-    with pytest.raises(ValueError, match=key):
+    with pytest.raises(ValueError, match=f"^{key} "):
+        PROBLEMS.build({"name": "stepping_stones", **kwargs}, path="problem")
+    with pytest.raises(ValueError, match=f"^{key.removeprefix('problem.')} "):
         SteppingStonesProblem(**kwargs)
 
 
 def test_the_yaml_builds_the_registered_problem():
-    import contactplan
+    from component_options import composed_option
 
-    conf = OmegaConf.load(f"{contactplan.__path__[0]}/../conf/problem/stepping_stones.yaml")
-    problem = PROBLEMS.build(conf)
+    problem = PROBLEMS.build(composed_option("problem", "stepping_stones"))
     assert isinstance(problem, SteppingStonesProblem)
     defaults = SteppingStonesProblem()
     assert (

@@ -149,8 +149,12 @@ def test_goal_stones_are_never_removed_ones():
     ],
 )
 def test_bad_parameters_are_refused_naming_the_key(kwargs, key):
-    with pytest.raises(ValueError, match=key):
+    from contactplan.registry import PROBLEMS
+
+    with pytest.raises(ValueError, match=f"^{key.removeprefix('problem.')} "):
         generate_terrain(rng=np.random.default_rng(0), **kwargs)
+    with pytest.raises(ValueError, match=f"^{key} "):
+        PROBLEMS.build({"name": "stepping_stones", **kwargs}, path="problem")
 
 
 def test_an_impossible_goal_is_an_error_naming_the_parameters():

@@ -11,10 +11,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from contactplan.config import at_least, configure, one_of, positive, require
 from contactplan.problems.base import Evaluation
 from contactplan.problems.stepping_stones.terrain import (
+    TERRAIN_KEYS,
     Stance,
     Terrain,
+    TerrainParams,
     check_terrain_params,
     generate_terrain,
     legs_cross,
@@ -217,7 +220,34 @@ class SteppingStonesTask:
         return result  # type: ignore[return-value]
 
 
-@PROBLEMS.register("stepping_stones")
+@dataclass(frozen=True, kw_only=True)
+class SteppingStonesConfig(TerrainParams):
+    """Parameters of :class:`SteppingStonesProblem` (``problem=stepping_stones``): the terrain
+    (``TerrainParams``) and the search (SPEC.md "Search"); see the problem's Args."""
+
+    name: str = "stepping_stones"
+    foot_ellipse_scale: float = 1.1  # per-foot reach: ellipse (e_x, e_y) * (scale + alpha_xy / 2)
+    d_step: float = 0.25  # m: the 4-foot centre moves inside the ellipse (d_step, ratio * d_step)
+    centre_ellipse_ratio: float = 0.65
+    stance_tolerance: float | None = 0.12  # m, each foot within this of its nominal place (null: off)
+    keep_fraction: float = 1.0 / 3.0  # the best third by goal distance (rounded up, at least 1)
+    max_jumps: int = 12  # horizon: searched jumps after which a state not at the goal scores -W unchecked
+    start_repeats: int = 2  # the checked plan opens with the start stance this many times
+    reward_weight: float = 1.0  # W
+    terminal_reward: str = "binary"  # binary (+-W from the check) | shaped (W * sigma(score) if infeasible)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        positive(self, "foot_ellipse_scale", "d_step", "centre_ellipse_ratio", "reward_weight")
+        tol = self.stance_tolerance
+        require(tol is None or tol > 0, "stance_tolerance", f"must be > 0 m or null, got {tol!r}")
+        ok = 0 < self.keep_fraction <= 1
+        require(ok, "keep_fraction", f"must be in (0, 1], got {self.keep_fraction}")
+        at_least(self, 1, "max_jumps", "start_repeats")
+        one_of(self, "terminal_reward", TERMINAL_REWARDS)
+
+
+@PROBLEMS.register("stepping_stones", config=SteppingStonesConfig)
 class SteppingStonesProblem:
     """Solo12 jumping on stepping stones (paper sec. 4.1, SPEC.md "Locomotion"): draws or reads terrains.
 
@@ -270,69 +300,25 @@ class SteppingStonesProblem:
 
     def __init__(
         self,
+        cfg: SteppingStonesConfig | None = None,
         *,
-        grid: Sequence[int] = (9, 9),
-        spacing: Sequence[float] = (0.19, 0.147),
-        radius: float = 0.044,
-        height: float = 0.10,
-        alpha_xy: float = 0.0,
-        alpha_h: float = 0.0,
-        n_removed: int = 9,
-        goal_distance: Sequence[float] = (0.28, 0.42),
-        goal_tolerance: float = 0.07,
-        foot_ellipse_scale: float = 1.1,
-        d_step: float = 0.25,
-        centre_ellipse_ratio: float = 0.65,
-        stance_tolerance: float | None = 0.12,
-        keep_fraction: float = 1.0 / 3.0,
-        max_jumps: int = 12,
-        start_repeats: int = 2,
-        reward_weight: float = 1.0,
-        terminal_reward: str = "binary",
         checker: Any = None,
         robot: Any = None,
+        **params: Any,
     ) -> None:
-        self.terrain_params = check_terrain_params(
-            grid=grid,
-            spacing=spacing,
-            radius=radius,
-            height=height,
-            alpha_xy=alpha_xy,
-            alpha_h=alpha_h,
-            n_removed=n_removed,
-            goal_distance=goal_distance,
-            goal_tolerance=goal_tolerance,
-        )
-        for key, value in (
-            ("foot_ellipse_scale", foot_ellipse_scale),
-            ("d_step", d_step),
-            ("centre_ellipse_ratio", centre_ellipse_ratio),
-            ("reward_weight", reward_weight),
-        ):
-            if not (isinstance(value, (int, float)) and value > 0):
-                raise ValueError(f"problem.{key} must be > 0, got {value!r}")
-        if stance_tolerance is not None and not stance_tolerance > 0:
-            raise ValueError(f"problem.stance_tolerance must be > 0 m or null, got {stance_tolerance!r}")
-        if not 0 < keep_fraction <= 1:
-            raise ValueError(f"problem.keep_fraction must be in (0, 1], got {keep_fraction}")
-        for key, value in (("max_jumps", max_jumps), ("start_repeats", start_repeats)):
-            if not (isinstance(value, int) and not isinstance(value, bool) and value >= 1):
-                raise ValueError(f"problem.{key} must be an integer >= 1, got {value!r}")
-        if terminal_reward not in TERMINAL_REWARDS:
-            raise ValueError(
-                f"problem.terminal_reward must be one of {', '.join(TERMINAL_REWARDS)}, "
-                f"got {terminal_reward!r}"
-            )
+        cfg = configure(SteppingStonesConfig, cfg, params)
+        self.cfg = cfg
+        self.terrain_params = check_terrain_params(**{k: getattr(cfg, k) for k in TERRAIN_KEYS})
         self.search_params = {
-            "foot_ellipse_scale": float(foot_ellipse_scale),
-            "d_step": float(d_step),
-            "centre_ellipse_ratio": float(centre_ellipse_ratio),
-            "stance_tolerance": None if stance_tolerance is None else float(stance_tolerance),
-            "keep_fraction": float(keep_fraction),
-            "max_jumps": int(max_jumps),
-            "start_repeats": int(start_repeats),
-            "reward_weight": float(reward_weight),
-            "terminal_reward": terminal_reward,
+            "foot_ellipse_scale": cfg.foot_ellipse_scale,
+            "d_step": cfg.d_step,
+            "centre_ellipse_ratio": cfg.centre_ellipse_ratio,
+            "stance_tolerance": cfg.stance_tolerance,
+            "keep_fraction": cfg.keep_fraction,
+            "max_jumps": cfg.max_jumps,
+            "start_repeats": cfg.start_repeats,
+            "reward_weight": cfg.reward_weight,
+            "terminal_reward": cfg.terminal_reward,
         }
         self.checker, self.robot = checker, robot
 

@@ -6,11 +6,13 @@ import dataclasses
 import json
 import os
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from contactplan.config import configure, positive, require
 
 __all__ = [
     "FEET",
@@ -18,6 +20,8 @@ __all__ = [
     "TERRAIN_SCHEMA",
     "Terrain",
     "TerrainFormatError",
+    "TerrainParams",
+    "TERRAIN_KEYS",
     "check_terrain_params",
     "generate_terrain",
     "goal_candidates",
@@ -209,65 +213,83 @@ def legs_cross(xy: np.ndarray) -> np.ndarray:
 # ------------------------------------------------------------------------------------------------ generation
 
 
-def check_terrain_params(
-    *,
-    grid: Sequence[int],
-    spacing: Sequence[float],
-    radius: float,
-    height: float,
-    alpha_xy: float,
-    alpha_h: float,
-    n_removed: int,
-    goal_distance: Sequence[float],
-    goal_tolerance: float,
-) -> dict[str, Any]:
-    """Validates the terrain parameters (SPEC.md "Terrain") and returns them as plain Python values.
+@dataclass(frozen=True, kw_only=True)
+class TerrainParams:
+    """The terrain of SPEC.md "Terrain" (the defaults of every map): world frame, lengths in m.
+
+    Attributes:
+        grid: (n_x, n_y) stones per axis, each >= 3.
+        spacing: (e_x, e_y) grid spacing, m.
+        radius: stone top radius, m, < min(spacing) / 2.
+        height: nominal stone height h, m.
+        alpha_xy: centre shift U(-a, a) * (spacing / 2 - radius) per axis, a in [0, 1].
+        alpha_h: height h * (1 + U(-a_h, a_h)), a_h in [0, 1).
+        n_removed: stones removed per map (never the start stones), at most N - 8.
+        goal_distance: (d_min, d_max) from the start centre to the goal centre (xy), m.
+        goal_tolerance: each goal stone within this of the translated nominal stance, m.
+    """
+
+    grid: tuple[int, int] = (9, 9)
+    spacing: tuple[float, float] = (0.19, 0.147)
+    radius: float = 0.044
+    height: float = 0.10
+    alpha_xy: float = 0.0
+    alpha_h: float = 0.0
+    n_removed: int = 9
+    goal_distance: tuple[float, float] = (0.28, 0.42)
+    goal_tolerance: float = 0.07
+
+    def __post_init__(self) -> None:
+        grid, spacing = tuple(self.grid), tuple(self.spacing)
+        ok = len(grid) == 2 and all(int(g) == g and g >= 3 for g in grid)
+        require(ok, "grid", f"must be two integers >= 3 (n_x, n_y), got {list(grid)}")
+        ok = len(spacing) == 2 and all(float(s) > 0 for s in spacing)
+        require(ok, "spacing", f"must be two positive lengths (e_x, e_y) in m, got {list(spacing)}")
+        require(
+            0 < self.radius < min(spacing) / 2,
+            "radius",
+            f"= {self.radius} must be in (0, min(spacing) / 2 = {min(spacing) / 2}): neighbouring stones "
+            "would overlap",
+        )
+        positive(self, "height", "goal_tolerance")
+        require(0.0 <= self.alpha_xy <= 1.0, "alpha_xy", f"must be in [0, 1], got {self.alpha_xy}")
+        require(
+            0.0 <= self.alpha_h < 1.0,
+            "alpha_h",
+            f"must be in [0, 1) so that every stone has a positive height, got {self.alpha_h}",
+        )
+        n = int(grid[0]) * int(grid[1])
+        require(
+            0 <= self.n_removed <= n - 8,
+            "n_removed",
+            f"must be an integer in [0, N - 8 = {n - 8}] (the 4 start stones stay and a goal needs 4 more), "
+            f"got {self.n_removed}",
+        )
+        d = tuple(self.goal_distance)
+        ok = len(d) == 2 and 0 < d[0] <= d[1]
+        require(ok, "goal_distance", f"must be [d_min, d_max] with 0 < d_min <= d_max (m), got {list(d)}")
+
+
+TERRAIN_KEYS = tuple(f.name for f in fields(TerrainParams))
+
+
+def check_terrain_params(**params: Any) -> dict[str, Any]:
+    """The terrain parameters (``TerrainParams`` keys, defaults for the others), checked, as plain values.
 
     Raises:
-        ValueError: naming the key (``problem.<key>``) and the allowed values.
+        ConfigError: naming the key and the allowed values.
     """
-    if len(grid) != 2 or any(int(g) != g or g < 3 for g in grid):
-        raise ValueError(f"problem.grid must be two integers >= 3 (n_x, n_y), got {list(grid)}")
-    grid_t = (int(grid[0]), int(grid[1]))
-    if len(spacing) != 2 or not all(float(s) > 0 for s in spacing):
-        raise ValueError(f"problem.spacing must be two positive lengths (e_x, e_y) in m, got {list(spacing)}")
-    spacing_t = (float(spacing[0]), float(spacing[1]))
-    if not 0 < radius < min(spacing_t) / 2:
-        raise ValueError(
-            f"problem.radius={radius} must be in (0, min(spacing) / 2 = {min(spacing_t) / 2}): "
-            "neighbouring stones would overlap"
-        )
-    if not height > 0:
-        raise ValueError(f"problem.height must be > 0 (m), got {height}")
-    for key, value in (("alpha_xy", alpha_xy), ("alpha_h", alpha_h)):
-        if not 0.0 <= value <= 1.0:
-            raise ValueError(f"problem.{key} must be in [0, 1], got {value}")
-    if alpha_h >= 1.0:
-        raise ValueError(
-            f"problem.alpha_h must be < 1 so that every stone has a positive height, got {alpha_h}"
-        )
-    n = grid_t[0] * grid_t[1]
-    if int(n_removed) != n_removed or not 0 <= n_removed <= n - 8:
-        raise ValueError(
-            f"problem.n_removed must be an integer in [0, N - 8 = {n - 8}] (the 4 start stones stay and "
-            f"a goal needs 4 more), got {n_removed}"
-        )
-    if len(goal_distance) != 2 or not 0 < goal_distance[0] <= goal_distance[1]:
-        raise ValueError(
-            f"problem.goal_distance must be [d_min, d_max] with 0 < d_min <= d_max (m), got {goal_distance}"
-        )
-    if not goal_tolerance > 0:
-        raise ValueError(f"problem.goal_tolerance must be > 0 (m), got {goal_tolerance}")
+    p = configure(TerrainParams, None, params)
     return {
-        "grid": grid_t,
-        "spacing": spacing_t,
-        "radius": float(radius),
-        "height": float(height),
-        "alpha_xy": float(alpha_xy),
-        "alpha_h": float(alpha_h),
-        "n_removed": int(n_removed),
-        "goal_distance": (float(goal_distance[0]), float(goal_distance[1])),
-        "goal_tolerance": float(goal_tolerance),
+        "grid": (int(p.grid[0]), int(p.grid[1])),
+        "spacing": (float(p.spacing[0]), float(p.spacing[1])),
+        "radius": float(p.radius),
+        "height": float(p.height),
+        "alpha_xy": float(p.alpha_xy),
+        "alpha_h": float(p.alpha_h),
+        "n_removed": int(p.n_removed),
+        "goal_distance": (float(p.goal_distance[0]), float(p.goal_distance[1])),
+        "goal_tolerance": float(p.goal_tolerance),
     }
 
 
@@ -330,16 +352,8 @@ def goal_candidates(
 def generate_terrain(
     *,
     rng: np.random.Generator,
-    grid: Sequence[int] = (9, 9),
-    spacing: Sequence[float] = (0.19, 0.147),
-    radius: float = 0.044,
-    height: float = 0.10,
-    alpha_xy: float = 0.0,
-    alpha_h: float = 0.0,
-    n_removed: int = 9,
-    goal_distance: Sequence[float] = (0.28, 0.42),
-    goal_tolerance: float = 0.07,
     seed: int | None = None,
+    **params: Any,
 ) -> Terrain:
     """Draws a terrain and a goal (SPEC.md "Terrain", "Goals").
 
@@ -352,16 +366,9 @@ def generate_terrain(
 
     Args:
         rng: the random generator (every draw comes from it).
-        grid: (n_x, n_y) stones per axis, each >= 3.
-        spacing: (e_x, e_y) grid spacing, m.
-        radius: stone top radius, m, < min(spacing) / 2.
-        height: nominal stone height h, m.
-        alpha_xy: centre randomisation in [0, 1].
-        alpha_h: height randomisation in [0, 1).
-        n_removed: stones removed, at most N - 8.
-        goal_distance: (d_min, d_max) distance from the start centre to the goal centre (xy), m.
-        goal_tolerance: distance of each goal stone to the translated nominal stance, m.
         seed: recorded in the terrain (the task seed); does not seed anything.
+        **params: ``TerrainParams`` keys (grid, spacing, radius, height, alpha_xy, alpha_h, n_removed,
+            goal_distance, goal_tolerance); the others keep its defaults.
 
     Returns:
         The terrain with its start and goal.
@@ -370,17 +377,7 @@ def generate_terrain(
         ValueError: a bad parameter (naming it), or no goal found after 100 draws of the removed stones
             (naming n_removed, goal_distance and goal_tolerance).
     """
-    p = check_terrain_params(
-        grid=grid,
-        spacing=spacing,
-        radius=radius,
-        height=height,
-        alpha_xy=alpha_xy,
-        alpha_h=alpha_h,
-        n_removed=n_removed,
-        goal_distance=goal_distance,
-        goal_tolerance=goal_tolerance,
-    )
+    p = check_terrain_params(**params)
     n = p["grid"][0] * p["grid"][1]
     spacing_a = np.array(p["spacing"])
     start = start_stance(p["grid"])
