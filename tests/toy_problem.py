@@ -79,4 +79,5 @@ class ToyPlanner:
             n_checks=len(set(problem.checks)),
             n_iterations=max(len(problem.checks), 1),
             time_s=time.perf_counter() - t0,
+            stopped_by="found" if found else "exhausted",
         )

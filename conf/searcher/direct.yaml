@@ -1,3 +1,6 @@
-# No tree: the solver chooses the contacts itself (pair with solver=miqp).
+# No tree: the solver chooses the contacts itself (pair with solver miqp: conf/method/miqp.yaml)
+# (searchers/direct.py). Its parameters, defaults and units are DirectSearchConfig there.
+defaults:
+  - /schema/searcher/direct@_here_
+  - _self_
 name: direct
-time_limit_s: null     # s, model building and solving together; null: the solver's own time_limit_s

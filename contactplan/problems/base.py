@@ -58,7 +58,7 @@ class SearchResult:
     """What a searcher returns for one task.
 
     Attributes:
-        status: "found" (a feasible plan), or "no_plan" (budget, time limit or tree exhausted).
+        status: "found" (a feasible plan), or "no_plan" (a limit, or the tree exhausted: ``stopped_by``).
         state: the feasible terminal state, or the best one checked, or None.
         evaluation: the evaluation of ``state``.
         n_checks: distinct complete plans checked by the solver (the budget unit; evaluations with
@@ -66,6 +66,11 @@ class SearchResult:
         n_iterations: search iterations (selection-expansion-rollout-backup).
         time_s: wall time of the search, checks included.
         stats: extra counters (tree size, time in checks, cache hits, ...).
+        stopped_by: what ended the search: "found" (a feasible plan), the deterministic limit that bound
+            ("budget": checks, "max_iterations", "max_draws", "node_limit": branch-and-bound nodes), the
+            wall clock ("time_limit"), "exhausted" (every plan was checked, or the solver proved that none
+            is feasible), or the solver's own word ("crashed (...)", "error (...)"); "" from a searcher that
+            does not say.
     """
 
     status: str
@@ -75,6 +80,7 @@ class SearchResult:
     n_iterations: int
     time_s: float
     stats: dict[str, float] = field(default_factory=dict)
+    stopped_by: str = ""
 
 
 class Searcher(Protocol):

@@ -10,6 +10,7 @@ from typing import Any
 
 import numpy as np
 
+from contactplan.config import at_least, configure, one_of, positive, require
 from contactplan.problems.base import Evaluation, SearchProblem, SearchResult
 from contactplan.registry import SEARCHERS
 
@@ -32,7 +33,44 @@ class Node:
         return self.value_sum / self.visits if self.visits else 0.0
 
 
-@SEARCHERS.register("mcts")
+@dataclass(frozen=True, kw_only=True)
+class MCTSConfig:
+    """Parameters of :class:`MCTS` (``searcher: mcts``; MCTS^U without a model).
+
+    The search stops at the first of: a feasible plan, ``budget`` checks, ``max_iterations`` iterations,
+    ``time_limit_s``, a fully explored tree (``SearchResult.stopped_by`` says which). The two counts are
+    deterministic: a run that ends on one of them gives the same plan on any machine; the wall clock is the
+    safety net (size it above what the counts take).
+    """
+
+    name: str = "mcts"
+    budget: int = 100  # distinct complete plans checked by the solver (unchecked decisions are free)
+    max_iterations: int = 100_000  # selection-expansion-rollout-backup iterations (the time limit's twin)
+    time_limit_s: float = 60.0  # s, wall clock of one search, checks included
+    selection: str = "ucb"  # ucb (eq. 1) | puct
+    exploration: float = 0.5  # c of UCB (eq. 1) or PUCT
+    rollout_depth: int | None = None  # null: roll out to a complete plan; k: k random actions, shaped reward
+    unvisited: str = "random"  # random | greedy (the highest shaped reward first)
+    backup: str = "mean"  # mean (eq. 1) | max: a child scores the max over its children, recursively
+
+    def __post_init__(self) -> None:
+        for key in ("budget", "max_iterations"):
+            value = getattr(self, key)
+            require(
+                isinstance(value, int) and not isinstance(value, bool) and value >= 1,
+                key,
+                f"must be an integer >= 1, got {value!r}",
+            )
+        positive(self, "time_limit_s")
+        one_of(self, "selection", ("ucb", "puct"))
+        one_of(self, "unvisited", ("random", "greedy"))
+        one_of(self, "backup", ("mean", "max"))
+        at_least(self, 0, "exploration")
+        depth = self.rollout_depth
+        require(depth is None or depth >= 0, "rollout_depth", f"must be >= 0 or null, got {depth!r}")
+
+
+@SEARCHERS.register("mcts", config=MCTSConfig)
 class MCTS:
     """MCTS with UCB1 (eq. 1) or PUCT selection, expansion through the problem's filters, rollouts, backup.
 
@@ -43,8 +81,9 @@ class MCTS:
     solver (cached: a plan is checked at most once and ``budget`` counts distinct checks), an incomplete
     one scores ``problem.shaped_reward``; back the value up. With a ``model`` (learned guidance) the
     priors and leaf value come from ``model.predict(problem, state, actions)``; without, the search is
-    MCTS^U: uniform prior, value 0. Stops at the first feasible plan, at the budget, at the time limit,
-    or when every plan has been checked.
+    MCTS^U: uniform prior, value 0. Stops at the first feasible plan, at the budget, at ``max_iterations``,
+    at the time limit, or when every plan has been checked; ``SearchResult.stopped_by`` says which
+    ("found", "budget", "max_iterations", "time_limit", "exhausted").
 
     ``backup: mean`` scores a child by the mean of the values backed up through it (eq. 1);
     ``backup: max`` by the max over its visited children, recursively (a leaf: its rollout value), so
@@ -54,37 +93,14 @@ class MCTS:
     stays near it; with the physics check the mean found more plans (README "Results").
     """
 
-    def __init__(
-        self,
-        *,
-        budget: int = 100,
-        time_limit_s: float = 60.0,
-        selection: str = "ucb",
-        exploration: float = 0.5,
-        rollout_depth: int | None = None,
-        unvisited: str = "random",
-        backup: str = "mean",
-        max_iterations: int = 100_000,
-        model: Any = None,
-    ) -> None:
-        if not (isinstance(budget, int) and budget >= 1):
-            raise ValueError(f"searcher.budget must be an integer >= 1, got {budget!r}")
-        if not time_limit_s > 0:
-            raise ValueError(f"searcher.time_limit_s must be > 0, got {time_limit_s}")
-        if selection not in ("ucb", "puct"):
-            raise ValueError(f"searcher.selection must be 'ucb' or 'puct', got {selection!r}")
-        if unvisited not in ("random", "greedy"):
-            raise ValueError(f"searcher.unvisited must be 'random' or 'greedy', got {unvisited!r}")
-        if backup not in ("mean", "max"):
-            raise ValueError(f"searcher.backup must be 'mean' or 'max', got {backup!r}")
-        if exploration < 0:
-            raise ValueError(f"searcher.exploration must be >= 0, got {exploration}")
-        if rollout_depth is not None and rollout_depth < 0:
-            raise ValueError(f"searcher.rollout_depth must be >= 0 or null, got {rollout_depth}")
-        self.budget, self.time_limit_s = budget, float(time_limit_s)
-        self.selection, self.exploration = selection, float(exploration)
-        self.rollout_depth, self.unvisited, self.backup = rollout_depth, unvisited, backup
-        self.max_iterations, self.model = int(max_iterations), model
+    def __init__(self, cfg: MCTSConfig | None = None, *, model: Any = None, **params: Any) -> None:
+        cfg = configure(MCTSConfig, cfg, params)
+        self.cfg = cfg
+        self.budget, self.max_iterations = cfg.budget, cfg.max_iterations
+        self.time_limit_s = float(cfg.time_limit_s)
+        self.selection, self.exploration = cfg.selection, float(cfg.exploration)
+        self.rollout_depth, self.unvisited, self.backup = cfg.rollout_depth, cfg.unvisited, cfg.backup
+        self.model = model
 
     def search(self, problem: SearchProblem, solver: Any, *, rng: np.random.Generator) -> SearchResult:
         t0 = time.perf_counter()
@@ -111,10 +127,9 @@ class MCTS:
                 found = state
             return ev.reward
 
-        while it < self.max_iterations and not root.exhausted:
-            if n_checks >= self.budget or found is not None:
-                break
-            if time.perf_counter() - t0 > self.time_limit_s:
+        while True:
+            stopped_by = self._stop(found, root, n_checks, it, time.perf_counter() - t0)
+            if stopped_by:
                 break
             it += 1
             node = self._select(root, problem, rng)
@@ -142,10 +157,6 @@ class MCTS:
 
         status = "found" if found is not None else "no_plan"
         state = found if found is not None else best[1]
-        stats.update(
-            tree_exhausted=float(root.exhausted),
-            time_limit_hit=float(time.perf_counter() - t0 > self.time_limit_s),
-        )
         return SearchResult(
             status=status,
             state=state,
@@ -154,7 +165,23 @@ class MCTS:
             n_iterations=it,
             time_s=time.perf_counter() - t0,
             stats=stats,
+            stopped_by=stopped_by,
         )
+
+    def _stop(self, found: Hashable | None, root: Node, n_checks: int, it: int, elapsed_s: float) -> str:
+        """Why the search stops before its next iteration ("" to go on); a plan found wins a tie, the wall
+        clock comes last."""
+        if found is not None:
+            return "found"
+        if root.exhausted:
+            return "exhausted"
+        if n_checks >= self.budget:
+            return "budget"
+        if it >= self.max_iterations:
+            return "max_iterations"
+        if elapsed_s > self.time_limit_s:
+            return "time_limit"
+        return ""
 
     # ---------------------------------------------------------------- phases
     def _select(self, node: Node, problem: SearchProblem, rng: np.random.Generator) -> Node:

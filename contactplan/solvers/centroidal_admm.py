@@ -8,6 +8,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from contactplan.config import configure, require
 from contactplan.geometry import skew
 from contactplan.registry import SOLVERS
 
@@ -294,7 +295,54 @@ class _Shape:
     off_index: tuple[np.ndarray, np.ndarray]  # dense (row, col) of the upper off-diagonal blocks
 
 
-@SOLVERS.register("centroidal_admm")
+@dataclass(frozen=True, kw_only=True)
+class CentroidalADMMConfig:
+    """Parameters of :class:`CentroidalADMM` (``solver: centroidal_admm``); its one limit, ``max_iters``, is
+    deterministic (no wall clock)."""
+
+    name: str = "centroidal_admm"
+    rho: float = 5e4  # penalty on the dynamics residual (m, m/s, (L/m)/moment_scale in m/s)
+    max_iters: int = 100  # ADMM iterations at most
+    tol: float = 1e-3  # dynamics violation for convergence (m/s, m, m²/s)
+    weight_com: tuple[float, float, float] = (1e3, 1e3, 1e4)  # 1/m², CoM tracking per axis
+    weight_com_velocity: tuple[float, float, float] = (10.0, 10.0, 10.0)  # s²/m², on ċ − ċ_ref
+    weight_momentum: tuple[float, float, float] = (100.0, 100.0, 100.0)  # s²/m⁴, on L/m (reference: zero)
+    terminal_factor: float = 10.0  # multiplier of the three tracking weights on the last state
+    weight_force: float = 1e-2  # s⁴/m², regularisation of each mass-normalised foot force
+    moment_scale: float = 0.25  # m, lever arm that scales the momentum rows of the residual
+    fista_iters: int = 10  # FISTA iterations at most per F-step (knots with active friction limits)
+    fista_tol: float = 1e-3  # m/s², FISTA stops when no mass-normalised force moves more
+
+    def __post_init__(self) -> None:
+        for key in ("rho", "tol", "terminal_factor", "weight_force", "moment_scale", "fista_tol"):
+            value = getattr(self, key)
+            require(
+                isinstance(value, (int, float)) and bool(np.isfinite(value)) and value > 0,
+                key,
+                f"must be a finite number > 0, got {value!r}",
+            )
+        for key in ("max_iters", "fista_iters"):
+            value = getattr(self, key)
+            require(
+                isinstance(value, int) and not isinstance(value, bool) and value >= 1,
+                key,
+                f"must be an integer >= 1, got {value!r}",
+            )
+        for key in ("weight_com", "weight_com_velocity", "weight_momentum"):
+            value = getattr(self, key)
+            try:
+                arr = np.asarray(value, dtype=float)
+            except (TypeError, ValueError):
+                arr = np.full(0, np.nan)
+            require(
+                arr.shape == (3,) and bool(np.all(np.isfinite(arr))) and not bool(np.any(arr < 0)),
+                key,
+                f"must be 3 finite numbers >= 0, got {value!r}",
+            )
+            object.__setattr__(self, key, tuple(float(v) for v in arr))  # a list from a YAML file
+
+
+@SOLVERS.register("centroidal_admm", config=CentroidalADMMConfig)
 class CentroidalADMM:
     """ADMM over the centroidal states X and the mass-normalised foot forces F = f/m (BiConMP).
 
@@ -323,68 +371,23 @@ class CentroidalADMM:
     It stops when the dynamics violation (max over transitions of the three unscaled residual norms,
     m/s, m, m²/s) is below ``tol`` or after ``max_iters``. Forces are returned in N (f = m F).
 
-    Args:
-        rho: ADMM penalty on the scaled dynamics residual.
-        max_iters: ADMM iterations at most.
-        tol: dynamics violation for convergence (m/s, m, m²/s).
-        weight_com: (3,) tracking weights on c − c_ref per axis, 1/m².
-        weight_com_velocity: (3,) weights on ċ − ċ_ref, s²/m².
-        weight_momentum: (3,) weights on L/m − (L/m)_ref, s²/m⁴.
-        terminal_factor: multiplier of the three weights on the last state.
-        weight_force: regularisation of each mass-normalised foot force, s⁴/m².
-        moment_scale: m, lever arm that scales the momentum rows of the residual.
-        fista_iters: FISTA iterations at most per F-step on knots with active friction constraints.
-        fista_tol: FISTA stops when no force moves by more than this (m/s²).
+    Its parameters, defaults and units are :class:`CentroidalADMMConfig`; ``CentroidalADMM(cfg)`` or
+    ``CentroidalADMM(rho=..., max_iters=...)``.
     """
 
     problems: ClassVar[tuple[str, ...]] = ("stepping_stones",)
 
-    def __init__(
-        self,
-        *,
-        rho: float = 5e4,
-        max_iters: int = 100,
-        tol: float = 1e-3,
-        weight_com: tuple[float, float, float] = (1e3, 1e3, 1e4),
-        weight_com_velocity: tuple[float, float, float] = (1e1, 1e1, 1e1),
-        weight_momentum: tuple[float, float, float] = (1e2, 1e2, 1e2),
-        terminal_factor: float = 10.0,
-        weight_force: float = 1e-2,
-        moment_scale: float = 0.25,
-        fista_iters: int = 10,
-        fista_tol: float = 1e-3,
-    ) -> None:
-        for key, value in (
-            ("rho", rho),
-            ("tol", tol),
-            ("terminal_factor", terminal_factor),
-            ("weight_force", weight_force),
-            ("moment_scale", moment_scale),
-            ("fista_tol", fista_tol),
-        ):
-            if not (np.isfinite(value) and value > 0):
-                raise ValueError(f"solver.{key} must be a finite number > 0, got {value}")
-        for key, value in (("max_iters", max_iters), ("fista_iters", fista_iters)):
-            if int(value) != value or value < 1:
-                raise ValueError(f"solver.{key} must be an integer >= 1, got {value}")
-        weights = {}
-        for key, value in (
-            ("weight_com", weight_com),
-            ("weight_com_velocity", weight_com_velocity),
-            ("weight_momentum", weight_momentum),
-        ):
-            arr = np.asarray(value, dtype=float)
-            if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr < 0):
-                raise ValueError(f"solver.{key} must be 3 finite numbers >= 0, got {value}")
-            weights[key] = arr
-        self.rho, self.max_iters, self.tol = float(rho), int(max_iters), float(tol)
-        self.weight_com = weights["weight_com"]
-        self.weight_com_velocity = weights["weight_com_velocity"]
-        self.weight_momentum = weights["weight_momentum"]
-        self.terminal_factor = float(terminal_factor)
-        self.weight_force = float(weight_force)
-        self.moment_scale = float(moment_scale)
-        self.fista_iters, self.fista_tol = int(fista_iters), float(fista_tol)
+    def __init__(self, cfg: CentroidalADMMConfig | None = None, **params: object) -> None:
+        cfg = configure(CentroidalADMMConfig, cfg, params)
+        self.cfg = cfg
+        self.rho, self.max_iters, self.tol = float(cfg.rho), cfg.max_iters, float(cfg.tol)
+        self.weight_com = np.asarray(cfg.weight_com, dtype=float)
+        self.weight_com_velocity = np.asarray(cfg.weight_com_velocity, dtype=float)
+        self.weight_momentum = np.asarray(cfg.weight_momentum, dtype=float)
+        self.terminal_factor = float(cfg.terminal_factor)
+        self.weight_force = float(cfg.weight_force)
+        self.moment_scale = float(cfg.moment_scale)
+        self.fista_iters, self.fista_tol = cfg.fista_iters, float(cfg.fista_tol)
         self._shapes: dict[tuple[int, bytes], _Shape] = {}
         self._box_qps: dict[int, object] = {}
 

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
+from contactplan.config import ConfigError, configure, one_of, positive, require
 from contactplan.problems.base import Evaluation, SearchResult
 from contactplan.problems.cube.dynamics import ObjectDynamics
 from contactplan.registry import SOLVERS
@@ -177,8 +178,10 @@ class MIQPSolution(ObjectSolution):
     branch-and-bound nodes; ``primal_residual``/``dual_residual`` are NaN (no ADMM).
 
     Attributes:
-        status: "solution" (a solution came back), "infeasible", "time_limit" (none within the limit),
-            or the backend's own status word when it stopped otherwise.
+        status: "solution" (a solution came back), "infeasible", "node_limit" / "time_limit" (none within
+            the limit), or the backend's own status word when it stopped otherwise.
+        stopped_by: what ended the backend's solve: "first_solution" (``first_feasible``), "optimal",
+            "infeasible", "node_limit", "time_limit", or the backend's word ("crashed (...)", ...).
         relaxed_torque_residual: (T,) ‖Σ τ(w) + env torque − τ_des‖ with the McCormick variables w, N·m
             (the Euler equation the MIQP imposed; NaN without a solution).
         mccormick_gap: (T,) max over fingers and products |w_jl − r_j f_l|, N·m.
@@ -186,12 +189,80 @@ class MIQPSolution(ObjectSolution):
     """
 
     status: str = ""
+    stopped_by: str = ""
     relaxed_torque_residual: np.ndarray | None = None
     mccormick_gap: np.ndarray | None = None
     objective: float = math.nan
 
 
-@SOLVERS.register("miqp")
+# SCIP's status words -> MIQPSolution.stopped_by (others pass through as they are)
+_SCIP_STOPS = {
+    "sollimit": "first_solution",
+    "bestsollimit": "first_solution",
+    "optimal": "optimal",
+    "infeasible": "infeasible",
+    "inforunbd": "infeasible",
+    "nodelimit": "node_limit",
+    "totalnodelimit": "node_limit",
+    "stallnodelimit": "node_limit",
+    "timelimit": "time_limit",
+}
+
+
+@dataclass(frozen=True, kw_only=True)
+class MIQPConfig:
+    """Parameters of :class:`MIQP` (``solver: miqp``).
+
+    ``node_limit`` is the deterministic limit of a solve (single-threaded SCIP visits the same nodes on any
+    machine); ``time_limit_s`` is the safety net, and decides alone when ``node_limit`` is null.
+    """
+
+    name: str = "miqp"
+    backend: str = "scip"  # scip (pyscipopt) | gurobi (needs gurobipy and a licence)
+    node_limit: int | None = None  # branch-and-bound nodes (SCIP limits/totalnodes); null: no limit
+    time_limit_s: float = 60.0  # s, wall clock of building and solving (plan) or of the solve (solve)
+    big_m: float = 100.0  # force/location transforms, location on surface, complementarity, sticking
+    location_intervals: int = 4  # McCormick partition of each contact coordinate over [-half size, half size]
+    force_intervals: int = 2  # McCormick partition of each force coordinate over [-force_max, force_max]
+    force_max: float = 10.0  # N, bound on each finger force norm (inner: f_n <= force_max / sqrt(1 + mu^2))
+    newton_penalty: float = 1e4  # weight of |sum f - f_des|^2 in the objective
+    cone_sides: int = 8  # sides of the friction pyramid inscribed in the Coulomb cone
+    first_feasible: bool = True  # stop at the first solution (as the paper)
+    force_tol: float = 5e-3  # N, worst step of the TRUE residuals for a feasible verdict
+    torque_tol: float = 5e-4  # N·m, worst step
+    env_force_max: float = 100.0  # N, bound on each ground force component
+    threads: int = 1  # backend threads (SCIP parallel/maxnthreads and lp/threads)
+    isolate: bool = True  # solve in a forked child: a native SCIP crash is a failed trial, not a dead run
+    scip_params: dict[str, Any] = field(default_factory=dict)  # extra SCIP parameters: {limits/gap: 0.01}
+    verbose: bool = False  # the backend's log on stdout
+
+    def __post_init__(self) -> None:
+        one_of(self, "backend", BACKENDS)
+        positive(self, "time_limit_s", "big_m", "force_max", "newton_penalty", "force_tol", "torque_tol")
+        positive(self, "env_force_max")
+        for key, low in (
+            ("location_intervals", 1),
+            ("force_intervals", 1),
+            ("cone_sides", 3),
+            ("threads", 1),
+        ):
+            value = getattr(self, key)
+            require(
+                isinstance(value, int) and not isinstance(value, bool) and value >= low,
+                key,
+                f"must be an integer >= {low}, got {value!r}",
+            )
+        nodes = self.node_limit
+        require(
+            nodes is None or (isinstance(nodes, int) and not isinstance(nodes, bool) and nodes >= 1),
+            "node_limit",
+            f"must be an integer >= 1 or null, got {nodes!r}",
+        )
+        if self.backend == "gurobi":
+            _check_gurobi()
+
+
+@SOLVERS.register("miqp", config=MIQPConfig)
 class MIQP:
     """The MIQP of Aceituno-Cabezas & Rodriguez (RSS 2020) on the cube task: contacts, forces and locations.
 
@@ -224,64 +295,29 @@ class MIQP:
     With ``isolate`` (the default) the backend solves in a forked child process, so that a native crash of
     SCIP is a failed trial ("crashed" status), not the end of a benchmark run.
 
+    A solve stops at the first solution (``first_feasible``), at ``node_limit`` branch-and-bound nodes
+    (deterministic) or at ``time_limit_s`` (the safety net); ``MIQPSolution.stopped_by`` and the search
+    result's ``stopped_by`` say which.
+
     Two entry points: :meth:`plan` lets the MIQP choose the contacts (the baseline, ``searcher: direct``);
     :meth:`solve` fixes them (the solver interface that ``CubeTask.evaluate`` calls).
     """
 
     problems: ClassVar[tuple[str, ...]] = ("cube",)
 
-    def __init__(
-        self,
-        *,
-        backend: str = "scip",
-        time_limit_s: float = 60.0,
-        big_m: float = 100.0,
-        location_intervals: int = 4,
-        force_intervals: int = 2,
-        force_max: float = 10.0,
-        newton_penalty: float = 1e4,
-        cone_sides: int = 8,
-        first_feasible: bool = True,
-        force_tol: float = 5e-3,
-        torque_tol: float = 5e-4,
-        env_force_max: float = 100.0,
-        threads: int = 1,
-        isolate: bool = True,
-        scip_params: dict[str, Any] | None = None,
-        verbose: bool = False,
-    ) -> None:
-        if backend not in BACKENDS:
-            raise ValueError(f"solver.backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
-        for key, value in (
-            ("time_limit_s", time_limit_s),
-            ("big_m", big_m),
-            ("force_max", force_max),
-            ("newton_penalty", newton_penalty),
-            ("force_tol", force_tol),
-            ("torque_tol", torque_tol),
-            ("env_force_max", env_force_max),
-        ):
-            if not value > 0:
-                raise ValueError(f"solver.{key} must be > 0, got {value}")
-        for key, value, low in (
-            ("location_intervals", location_intervals, 1),
-            ("force_intervals", force_intervals, 1),
-            ("cone_sides", cone_sides, 3),
-            ("threads", threads, 1),
-        ):
-            if not (isinstance(value, int) and not isinstance(value, bool) and value >= low):
-                raise ValueError(f"solver.{key} must be an integer >= {low}, got {value!r}")
-        if backend == "gurobi":
-            _check_gurobi()
-        self.backend = backend
-        self.time_limit_s, self.big_m = float(time_limit_s), float(big_m)
-        self.location_intervals, self.force_intervals = location_intervals, force_intervals
-        self.force_max, self.newton_penalty = float(force_max), float(newton_penalty)
-        self.cone_sides, self.first_feasible = cone_sides, bool(first_feasible)
-        self.force_tol, self.torque_tol = float(force_tol), float(torque_tol)
-        self.env_force_max, self.threads, self.verbose = float(env_force_max), threads, bool(verbose)
-        self.isolate = bool(isolate)
-        self.scip_params = dict(scip_params or {})
+    def __init__(self, cfg: MIQPConfig | None = None, **params: Any) -> None:
+        cfg = configure(MIQPConfig, cfg, params)
+        self.cfg = cfg
+        self.backend = cfg.backend
+        self.node_limit = cfg.node_limit
+        self.time_limit_s, self.big_m = float(cfg.time_limit_s), float(cfg.big_m)
+        self.location_intervals, self.force_intervals = cfg.location_intervals, cfg.force_intervals
+        self.force_max, self.newton_penalty = float(cfg.force_max), float(cfg.newton_penalty)
+        self.cone_sides, self.first_feasible = cfg.cone_sides, bool(cfg.first_feasible)
+        self.force_tol, self.torque_tol = float(cfg.force_tol), float(cfg.torque_tol)
+        self.env_force_max, self.threads = float(cfg.env_force_max), cfg.threads
+        self.verbose, self.isolate = bool(cfg.verbose), bool(cfg.isolate)
+        self.scip_params = dict(cfg.scip_params or {})
 
     # ------------------------------------------------------------------ entry points
     def solve(self, dyn: ObjectDynamics, surfaces: np.ndarray) -> MIQPSolution:
@@ -296,7 +332,9 @@ class MIQP:
 
         ``time_limit_s`` (default: the solver's) covers building and solving. "found" when the returned
         plan's true residuals are within the tolerances; otherwise "no_plan", with the MIQP's solution as
-        the evaluation where one came back (infeasible model or time limit: no evaluation).
+        the evaluation where one came back (infeasible model or a limit: no evaluation). ``stopped_by``:
+        "found", else the solve's (``MIQPSolution.stopped_by``: "first_solution" for a first solution
+        outside the tolerances, "node_limit", "time_limit", "infeasible", ...).
         """
         t0 = time.perf_counter()
         limit = self.time_limit_s if time_limit_s is None else float(time_limit_s)
@@ -326,6 +364,7 @@ class MIQP:
             n_iterations=max(1, sol.iterations),
             time_s=elapsed,
             stats=stats,
+            stopped_by="found" if sol.converged else sol.stopped_by,
         )
 
     # ------------------------------------------------------------------ model
@@ -575,23 +614,25 @@ class MIQP:
         Args:
             model: from :meth:`build`.
             time_limit_s: wall-clock limit of the backend's solve (default: the solver's ``time_limit_s``);
-                at or below zero nothing is solved and the status is "time_limit".
+                at or below zero nothing is solved and the status is "time_limit". ``node_limit`` applies
+                as well.
         """
         t0 = time.perf_counter()
         limit = self.time_limit_s if time_limit_s is None else float(time_limit_s)
         stats = dict(model.stats)
         if limit <= 0:
-            x, status, nodes, objective = None, "time_limit", 0, math.nan
+            x, status, nodes, objective, stopped_by = None, "time_limit", 0, math.nan, "time_limit"
         else:
             backend = self._solve_scip if self.backend == "scip" else self._solve_gurobi
-            x, status, nodes, objective = (
+            x, status, nodes, objective, stopped_by = (
                 _isolated(backend, model, limit) if self.isolate else backend(model, limit)
             )
         t1 = time.perf_counter()
         sol = self._extract(model, x)
         t2 = time.perf_counter()
         stats.update(solve_s=t1 - t0, extract_s=t2 - t1, nodes=float(nodes))
-        sol.status, sol.iterations, sol.objective = status, int(nodes), objective
+        sol.status, sol.stopped_by = status, stopped_by
+        sol.iterations, sol.objective = int(nodes), objective
         sol.converged = bool(
             status == "solution"
             and np.all(np.isfinite(sol.force_residual))
@@ -602,8 +643,10 @@ class MIQP:
         sol.time_s = stats["build_s"] + t2 - t0
         sol.stats = stats
         log.info(
-            "MIQP %s after %.3f s (%d nodes); true residuals max %.3g N, %.3g N·m; feasible %s",
+            "MIQP %s (stopped by %s) after %.3f s (%d nodes); true residuals max %.3g N, %.3g N·m; "
+            "feasible %s",
             status,
+            stopped_by,
             stats["solve_s"],
             nodes,
             float(np.max(sol.force_residual)),
@@ -612,7 +655,7 @@ class MIQP:
         )
         return sol
 
-    def _solve_scip(self, model: MIQPModel, limit: float) -> tuple[np.ndarray | None, str, int, float]:
+    def _solve_scip(self, model: MIQPModel, limit: float) -> tuple[np.ndarray | None, str, int, float, str]:
         import pyscipopt
 
         scip = pyscipopt.Model("contactplan_miqp")
@@ -643,6 +686,8 @@ class MIQP:
         scip.addCons(pyscipopt.quicksum(x[c] * x[c] for c in model.e.ravel().tolist()) <= z)
         scip.setObjective(self.newton_penalty * z, "minimize")
         scip.setParam("limits/time", max(limit, 1e-3))
+        if self.node_limit is not None:
+            scip.setParam("limits/totalnodes", int(self.node_limit))
         scip.setParam("parallel/maxnthreads", self.threads)
         scip.setParam("lp/threads", self.threads)
         if self.first_feasible:
@@ -651,15 +696,16 @@ class MIQP:
             scip.setParam(key, value)
         scip.optimize()
         raw = scip.getStatus()
-        nodes = int(scip.getNNodes())
+        stopped_by = _SCIP_STOPS.get(raw, raw)
+        nodes = int(scip.getNTotalNodes())
         if scip.getNSols() > 0:
             best = scip.getBestSol()
             values = np.array([scip.getSolVal(best, v) for v in x])
-            return values, "solution", nodes, float(scip.getSolObjVal(best))
-        status = {"infeasible": "infeasible", "timelimit": "time_limit"}.get(raw, raw)
-        return None, status, nodes, math.nan
+            return values, "solution", nodes, float(scip.getSolObjVal(best)), stopped_by
+        status = stopped_by if stopped_by in ("infeasible", "node_limit", "time_limit") else raw
+        return None, status, nodes, math.nan, stopped_by
 
-    def _solve_gurobi(self, model: MIQPModel, limit: float) -> tuple[np.ndarray | None, str, int, float]:
+    def _solve_gurobi(self, model: MIQPModel, limit: float) -> tuple[np.ndarray | None, str, int, float, str]:
         import gurobipy as gp
         from scipy import sparse
 
@@ -681,17 +727,26 @@ class MIQP:
             grb.setObjective(self.newton_penalty * (e @ e), gp.GRB.MINIMIZE)
             grb.Params.TimeLimit = max(limit, 1e-3)
             grb.Params.Threads = self.threads
+            if self.node_limit is not None:
+                grb.Params.NodeLimit = float(self.node_limit)
             if self.first_feasible:
                 grb.Params.SolutionLimit = 1
             try:
                 grb.optimize()
             except gp.GurobiError as err:  # e.g. a size-limited licence: a result, not a crash
-                return None, f"gurobi error: {err}", 0, math.nan
+                return None, f"gurobi error: {err}", 0, math.nan, f"gurobi error: {err}"
             nodes = int(grb.NodeCount)
+            stopped_by = {
+                gp.GRB.SOLUTION_LIMIT: "first_solution",
+                gp.GRB.OPTIMAL: "optimal",
+                gp.GRB.INFEASIBLE: "infeasible",
+                gp.GRB.INF_OR_UNBD: "infeasible",
+                gp.GRB.NODE_LIMIT: "node_limit",
+                gp.GRB.TIME_LIMIT: "time_limit",
+            }.get(grb.Status) or f"gurobi status {grb.Status}"
             if grb.SolCount > 0:
-                return np.asarray(x.X), "solution", nodes, float(grb.ObjVal)
-            status = {gp.GRB.INFEASIBLE: "infeasible", gp.GRB.TIME_LIMIT: "time_limit"}.get(grb.Status)
-            return None, status or f"gurobi status {grb.Status}", nodes, math.nan
+                return np.asarray(x.X), "solution", nodes, float(grb.ObjVal), stopped_by
+            return None, stopped_by, nodes, math.nan, stopped_by
         finally:
             env.dispose()
 
@@ -840,13 +895,14 @@ def true_residuals(
 
 
 def _check_gurobi() -> None:
-    """Raise ValueError unless gurobipy imports and its licence starts an environment."""
+    """Raise ConfigError (on ``backend``) unless gurobipy imports and its licence starts an environment."""
     try:
         import gurobipy as gp
     except ImportError as err:
-        raise ValueError(
-            "solver.backend='gurobi' needs gurobipy, which is not installed; use backend='scip' "
-            "(pip install gurobipy for a size-limited licence)"
+        raise ConfigError(
+            "backend",
+            "'gurobi' needs gurobipy, which is not installed; use backend='scip' "
+            "(pip install gurobipy for a size-limited licence)",
         ) from err
     try:
         env = gp.Env(empty=True)
@@ -854,7 +910,7 @@ def _check_gurobi() -> None:
         env.start()
         env.dispose()
     except gp.GurobiError as err:
-        raise ValueError(f"solver.backend='gurobi': gurobipy has no usable licence ({err})") from err
+        raise ConfigError("backend", f"'gurobi': gurobipy has no usable licence ({err})") from err
 
 
 _ISOLATION_GRACE_S = 30.0  # s beyond the time limit before a silent backend child is killed
@@ -862,7 +918,7 @@ _ISOLATION_GRACE_S = 30.0  # s beyond the time limit before a silent backend chi
 
 def _isolated(
     solve: Any, model: MIQPModel, limit: float, *, grace_s: float = _ISOLATION_GRACE_S
-) -> tuple[np.ndarray | None, str, int, float]:
+) -> tuple[np.ndarray | None, str, int, float, str]:
     """Run ``solve(model, limit)`` in a forked child process and return its result.
 
     SCIP can abort the whole process from native code (a glibc malloc assertion, reproducibly on one
@@ -879,7 +935,8 @@ def _isolated(
         try:
             sender.send(solve(model, limit))
         except Exception as err:  # noqa: BLE001 - reported to the parent as a status word
-            sender.send((None, f"error ({type(err).__name__}: {err})", 0, math.nan))
+            word = f"error ({type(err).__name__}: {err})"
+            sender.send((None, word, 0, math.nan, word))
         finally:
             sender.close()
 
@@ -900,5 +957,5 @@ def _isolated(
     receiver.close()
     if result is None:
         log.warning("the MIQP backend crashed (exit code %s): no solution", proc.exitcode)
-        return None, f"crashed ({proc.exitcode})", 0, math.nan
+        return None, f"crashed ({proc.exitcode})", 0, math.nan, f"crashed ({proc.exitcode})"
     return result

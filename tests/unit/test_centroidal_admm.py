@@ -10,10 +10,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from contactplan.config import ConfigError, make_config
 from contactplan.controllers.gait import JumpGait
 from contactplan.plans import check_stepping_stones_plan, stepping_stones_plan
 from contactplan.solvers.centroidal_admm import (
     CentroidalADMM,
+    CentroidalADMMConfig,
     CentroidalProblem,
     plan_section,
     project_cone_box,
@@ -244,11 +246,30 @@ def test_non_convergence_is_reported_not_raised():
 
 @pytest.mark.parametrize(
     ("kwargs", "key"),
-    [({"rho": 0.0}, "rho"), ({"max_iters": 0}, "max_iters"), ({"weight_com": (1.0, 2.0)}, "weight_com")],
+    [
+        ({"rho": 0.0}, "rho"),
+        ({"rho": float("inf")}, "rho"),
+        ({"max_iters": 0}, "max_iters"),
+        ({"fista_iters": 1.5}, "fista_iters"),
+        ({"weight_com": (1.0, 2.0)}, "weight_com"),
+        ({"weight_momentum": (1.0, -2.0, 0.0)}, "weight_momentum"),
+    ],
 )
-def test_bad_solver_parameters_name_the_key(kwargs, key):
-    with pytest.raises(ValueError, match=key):
+def test_bad_solver_parameters_name_the_bare_key(kwargs, key):
+    with pytest.raises(ConfigError, match=f"^{key} ") as err:
         CentroidalADMM(**kwargs)
+    assert err.value.key == key
+    with pytest.raises(ConfigError, match=f"^{key} "):
+        CentroidalADMMConfig(**kwargs)
+
+
+def test_the_config_and_the_keywords_build_the_same_solver():
+    cfg = make_config(CentroidalADMMConfig, {"name": "centroidal_admm", "max_iters": 7}, path="method.solver")
+    assert cfg == CentroidalADMMConfig(max_iters=7)
+    solver = CentroidalADMM(cfg)
+    assert solver.max_iters == 7 and solver.weight_com.tolist() == [1e3, 1e3, 1e4]
+    with pytest.raises(ConfigError, match="^method.solver.rho "):
+        make_config(CentroidalADMMConfig, {"rho": -1.0}, path="method.solver")
 
 
 def test_bad_problem_fields_name_the_field():

@@ -1,10 +1,12 @@
-"""MCTS on the toy problem and on small cube tasks: it finds the known plan within budget, never re-checks."""
+"""MCTS on the toy problem: it finds the known plan within budget, never re-checks, says which limit
+ended it, and a search that ends on a count is the same search every time."""
 
 import numpy as np
 import pytest
 from toy_problem import ToyBits
 
-from contactplan.searchers.mcts import MCTS
+from contactplan.config import ConfigError
+from contactplan.searchers.mcts import MCTS, MCTSConfig
 
 
 @pytest.mark.parametrize(("selection", "backup"), [("ucb", "mean"), ("puct", "mean"), ("ucb", "max")])
@@ -14,6 +16,7 @@ def test_finds_the_only_feasible_sequence(selection, backup):
         problem, None, rng=np.random.default_rng(0)
     )
     assert result.status == "found" and result.state == (1, 0, 1, 1, 0, 0)
+    assert result.stopped_by == "found"
     assert len(problem.checks) == len(set(problem.checks)) == result.n_checks
 
 
@@ -21,12 +24,51 @@ def test_budget_counts_distinct_checks_and_ends_in_no_plan():
     problem = ToyBits(n=5, target=None)
     result = MCTS(budget=7).search(problem, None, rng=np.random.default_rng(0))
     assert result.status == "no_plan" and result.n_checks == 7 == len(set(problem.checks))
+    assert result.stopped_by == "budget"
 
 
 def test_exhausted_tree_stops_without_a_plan():
     problem = ToyBits(n=3, target=None)
     result = MCTS(budget=100).search(problem, None, rng=np.random.default_rng(0))
     assert result.status == "no_plan" and result.n_checks == 8  # all 2^3 sequences, once each
+    assert result.stopped_by == "exhausted"
+
+
+def test_a_search_that_ends_on_its_iteration_limit_says_so():
+    problem = ToyBits(n=12, target=None)
+    result = MCTS(budget=10_000, max_iterations=25).search(problem, None, rng=np.random.default_rng(0))
+    assert result.status == "no_plan" and result.stopped_by == "max_iterations"
+    assert result.n_iterations == 25 and result.n_checks <= 25
+    assert result.state in problem.checks  # the best plan checked
+
+
+def test_the_wall_clock_ends_a_search_and_says_so():
+    result = MCTS(budget=10_000, time_limit_s=1e-9).search(
+        ToyBits(n=12, target=None), None, rng=np.random.default_rng(0)
+    )
+    assert result.stopped_by == "time_limit" and result.status == "no_plan"
+
+
+def test_a_search_bound_by_a_count_is_the_same_twice():
+    # a generous wall clock: the iteration limit ends both runs, so they are the same search
+    runs = []
+    for _ in range(2):
+        problem = ToyBits(n=10, target=(1,) * 10)
+        search = MCTS(budget=10_000, max_iterations=40, time_limit_s=600.0, exploration=0.3)
+        runs.append((search.search(problem, None, rng=np.random.default_rng(3)), problem.checks))
+    (a, checks_a), (b, checks_b) = runs
+    assert a.stopped_by == b.stopped_by == "max_iterations"
+    assert (a.status, a.state, a.n_checks, a.n_iterations) == (b.status, b.state, b.n_checks, b.n_iterations)
+    assert checks_a == checks_b
+
+
+def test_a_plan_found_on_the_last_check_of_the_budget_is_found():
+    on_the_last = 0
+    for seed in range(8):
+        result = MCTS(budget=2).search(ToyBits(n=1, target=(1,)), None, rng=np.random.default_rng(seed))
+        assert result.status == "found" and result.stopped_by == "found"
+        on_the_last += result.n_checks == 2
+    assert on_the_last > 0, "no seed found the plan on the last check: the test shows nothing"
 
 
 def test_guided_search_beats_a_budget_that_random_draws_rarely_meet():
@@ -37,11 +79,32 @@ def test_guided_search_beats_a_budget_that_random_draws_rarely_meet():
 
 
 @pytest.mark.parametrize(
-    "key, value", [("budget", 0), ("selection", "greedy"), ("time_limit_s", 0.0), ("backup", "median")]
+    "key, value",
+    [
+        ("budget", 0),
+        ("budget", 2.5),
+        ("max_iterations", 0),
+        ("selection", "greedy"),
+        ("unvisited", "first"),
+        ("time_limit_s", 0.0),
+        ("backup", "median"),
+        ("exploration", -0.1),
+        ("rollout_depth", -1),
+    ],
 )
-def test_bad_parameters_are_refused(key, value):
-    with pytest.raises(ValueError, match=f"searcher.{key}"):
+def test_bad_parameters_are_refused_naming_the_bare_key(key, value):
+    with pytest.raises(ConfigError, match=f"^{key} ") as err:
         MCTS(**{key: value})
+    assert err.value.key == key
+    with pytest.raises(ConfigError, match=f"^{key} "):
+        MCTSConfig(**{key: value})
+
+
+def test_config_or_keywords_not_both():
+    cfg = MCTSConfig(budget=7)
+    assert MCTS(cfg).budget == 7 and MCTS(budget=7).cfg == cfg
+    with pytest.raises(TypeError, match="not both"):
+        MCTS(cfg, budget=8)
 
 
 class _OracleModel:

@@ -1,4 +1,4 @@
-"""MIQP baseline: McCormick envelopes, true errors of its plan files, fixed contacts, time limits."""
+"""MIQP baseline: McCormick envelopes, true errors of its plan files, fixed contacts, node and time limits."""
 
 import importlib.util
 import time
@@ -6,11 +6,12 @@ import time
 import numpy as np
 import pytest
 
+from contactplan.config import ConfigError
 from contactplan.plans import check_manipulation_plan, manipulation_residuals
 from contactplan.problems.cube.modes import FREE
 from contactplan.problems.cube.problem import CubeProblem, plan_json
 from contactplan.searchers.direct import DirectSearch
-from contactplan.solvers.miqp import MIQP, mccormick_envelope
+from contactplan.solvers.miqp import MIQP, MIQPConfig, mccormick_envelope
 from contactplan.solvers.object_admm import ObjectADMM
 
 FORCE_TOL, TORQUE_TOL = 0.005, 5e-4
@@ -59,6 +60,8 @@ def test_plan_on_a_slide_reports_the_true_errors_of_its_plan_file_and_keeps_the_
     assert np.allclose(ef, sol.force_residual, atol=1e-9) and np.allclose(et, sol.torque_residual, atol=1e-9)
     assert plan["reported"]["force_error"] == pytest.approx(ef.mean(), abs=1e-9)
     assert result.status == ("found" if sol.converged else "no_plan")
+    # its first solution is what ended the solve (the paper's setting)
+    assert result.stopped_by == ("found" if sol.converged else "first_solution")
     assert sol.converged == bool(ef.max() <= FORCE_TOL and et.max() <= TORQUE_TOL)
     violations = check_manipulation_plan(plan, force_tol=FORCE_TOL, torque_tol=TORQUE_TOL)
     assert all("[force residual]" in v or "[torque residual]" in v for v in violations), violations
@@ -108,22 +111,48 @@ def test_a_time_limit_too_short_is_no_plan_with_its_time():
     task = _slide_task()
     result = MIQP().plan(task, time_limit_s=0.01)
     assert result.status == "no_plan" and result.evaluation is None and result.state is None
+    assert result.stopped_by == "time_limit"
     assert 0.0 < result.time_s < 5.0 and result.stats["build_s"] > 0
     # a limit that the build fits in but the branch and bound does not
     solver = MIQP()
     sol = solver.solve_model(solver.build(task), time_limit_s=0.05)
-    assert sol.status == "time_limit" and not sol.converged and sol.stats["solve_s"] < 2.0
+    assert sol.status == "time_limit" and sol.stopped_by == "time_limit"
+    assert not sol.converged and sol.stats["solve_s"] < 2.0
+
+
+def _no_root_solution() -> dict:
+    """SCIP parameters under which the root finds no solution of the slide quickly: no primal heuristics,
+    no presolve, no root cuts (so that a node limit of a few nodes binds, in well under a second)."""
+    import pyscipopt
+
+    params = {
+        k: -1 for k in pyscipopt.Model().getParams() if k.startswith("heuristics/") and k.endswith("/freq")
+    }
+    params.update({"presolving/maxrounds": 0, "separating/maxroundsroot": 0})
+    return params
+
+
+def test_a_node_limit_ends_the_solve_and_says_so_the_same_way_twice():
+    task = _slide_task()
+    solver = MIQP(node_limit=2, scip_params=_no_root_solution(), time_limit_s=600.0)
+    runs = [DirectSearch().search(task, solver, rng=np.random.default_rng(0)) for _ in range(2)]
+    for result in runs:
+        assert result.status == "no_plan" and result.evaluation is None and result.state is None
+        assert result.stopped_by == "node_limit" and result.n_iterations == 2
+    assert runs[0].stats["nodes"] == runs[1].stats["nodes"] == 2
 
 
 def test_direct_search_hands_the_task_to_the_solver():
     task = _slide_task()
     direct = DirectSearch(time_limit_s=0.01)
     result = direct.search(task, MIQP(), rng=np.random.default_rng(0))
-    assert result.status == "no_plan" and result.time_s > 0
+    assert result.status == "no_plan" and result.time_s > 0 and result.stopped_by == "time_limit"
     with pytest.raises(ValueError, match="searcher 'direct' needs a solver that plans contacts"):
         direct.search(task, ObjectADMM(), rng=np.random.default_rng(0))
     with pytest.raises(ValueError, match="model"):
         DirectSearch(model=object())
+    with pytest.raises(ConfigError, match="^time_limit_s "):
+        DirectSearch(time_limit_s=0.0)
 
 
 def test_a_plan_judged_at_lifted_bounds_records_them_and_checks_valid_through_the_cli(tmp_path, capsys):
@@ -148,23 +177,29 @@ def test_a_plan_judged_at_lifted_bounds_records_them_and_checks_valid_through_th
 
 @pytest.mark.skipif(importlib.util.find_spec("gurobipy") is not None, reason="gurobipy is installed")
 def test_gurobi_backend_without_gurobipy_is_a_clear_error():
-    with pytest.raises(ValueError, match="gurobipy"):
+    with pytest.raises(ConfigError, match="^backend .*gurobipy"):
         MIQP(backend="gurobi")
 
 
 @pytest.mark.parametrize(
     "kwargs, key",
     [
-        ({"backend": "highs"}, "solver.backend"),
-        ({"big_m": 0.0}, "solver.big_m"),
-        ({"location_intervals": 0}, "solver.location_intervals"),
-        ({"cone_sides": 2}, "solver.cone_sides"),
-        ({"time_limit_s": -1.0}, "solver.time_limit_s"),
+        ({"backend": "highs"}, "backend"),
+        ({"big_m": 0.0}, "big_m"),
+        ({"location_intervals": 0}, "location_intervals"),
+        ({"cone_sides": 2}, "cone_sides"),
+        ({"time_limit_s": -1.0}, "time_limit_s"),
+        ({"node_limit": 0}, "node_limit"),
+        ({"node_limit": 2.5}, "node_limit"),
+        ({"threads": True}, "threads"),
     ],
 )
-def test_bad_values_are_refused_naming_the_key(kwargs, key):
-    with pytest.raises(ValueError, match=key):
+def test_bad_values_are_refused_naming_the_bare_key(kwargs, key):
+    with pytest.raises(ConfigError, match=f"^{key} ") as err:
         MIQP(**kwargs)
+    assert err.value.key == key
+    with pytest.raises(ConfigError, match=f"^{key} "):
+        MIQPConfig(**kwargs)
 
 
 def test_a_backend_that_crashes_natively_is_a_status_not_a_dead_process():
@@ -172,10 +207,11 @@ def test_a_backend_that_crashes_natively_is_a_status_not_a_dead_process():
 
     from contactplan.solvers.miqp import _isolated
 
-    x, status, nodes, objective = _isolated(lambda model, limit: os._exit(3), None, 1.0)
-    assert x is None and status == "crashed (3)" and nodes == 0 and np.isnan(objective)
-    x, status, _, _ = _isolated(lambda model, limit: (np.ones(2), "solution", 5, 1.0), None, 1.0)
-    assert status == "solution" and x.tolist() == [1.0, 1.0]
+    x, status, nodes, objective, stopped_by = _isolated(lambda model, limit: os._exit(3), None, 1.0)
+    assert x is None and status == stopped_by == "crashed (3)" and nodes == 0 and np.isnan(objective)
+    ok = (np.ones(2), "solution", 5, 1.0, "first_solution")
+    x, status, _, _, stopped_by = _isolated(lambda model, limit: ok, None, 1.0)
+    assert status == "solution" and stopped_by == "first_solution" and x.tolist() == [1.0, 1.0]
     # A child that hangs after a native abort is killed once the limit and the grace period have passed.
-    x, status, _, _ = _isolated(lambda model, limit: time.sleep(60), None, 0.1, grace_s=0.2)
+    x, status, _, _, _ = _isolated(lambda model, limit: time.sleep(60), None, 0.1, grace_s=0.2)
     assert x is None and status.startswith("crashed")

@@ -3,47 +3,61 @@
 from __future__ import annotations
 
 import time
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from contactplan.config import configure, positive, require
 from contactplan.problems.base import Evaluation, SearchProblem, SearchResult, State
 from contactplan.registry import SEARCHERS
 
 
-@SEARCHERS.register("random_shooting")
+@dataclass(frozen=True, kw_only=True)
+class RandomShootingConfig:
+    """Parameters of :class:`RandomShooting` (``searcher: random_shooting``).
+
+    ``budget`` and ``max_draws`` are deterministic limits (the same seed gives the same plan on any
+    machine); ``time_limit_s`` is the safety net.
+    """
+
+    name: str = "random_shooting"
+    budget: int = 100  # most distinct complete sequences checked by the solver
+    max_draws: int = 10000  # most sequences drawn (repeats and dead ends count)
+    time_limit_s: float = 60.0  # s, wall clock of one search, checks included
+
+    def __post_init__(self) -> None:
+        for key in ("budget", "max_draws"):
+            value = getattr(self, key)
+            require(
+                isinstance(value, int) and not isinstance(value, bool) and value >= 1,
+                key,
+                f"must be an integer >= 1, got {value!r}",
+            )
+        positive(self, "time_limit_s")
+
+
+@SEARCHERS.register("random_shooting", config=RandomShootingConfig)
 class RandomShooting:
     """Draw random legal complete sequences until one is feasible or a budget runs out.
 
     Each draw starts at ``problem.root()`` and follows uniformly random ``problem.actions(state)`` with
     ``problem.step`` until ``problem.is_terminal``; a state with no actions is a dead end and the draw
     restarts from the root. Each distinct terminal state is checked once with ``problem.evaluate``;
-    repeats are served from a cache and cost no budget.
+    repeats are served from a cache and cost no budget. ``SearchResult.stopped_by`` is "found", "budget",
+    "max_draws" or "time_limit".
 
     Args:
-        budget: most distinct complete sequences checked by the solver (>= 1).
-        time_limit_s: wall-clock limit of one search in s, checks included (> 0).
-        max_draws: most sequences drawn, dead ends and repeats included (>= 1).
+        cfg: the parameters (or give them as keywords: ``RandomShooting(budget=50)``).
         model: the learned guidance every searcher is given; random shooting draws without it.
     """
 
-    def __init__(
-        self,
-        *,
-        budget: int = 100,
-        time_limit_s: float = 60.0,
-        max_draws: int = 10000,
-        model: Any = None,
-    ) -> None:
-        if int(budget) != budget or budget < 1:
-            raise ValueError(f"searcher.budget must be an integer >= 1, got {budget!r}")
-        if not time_limit_s > 0:
-            raise ValueError(f"searcher.time_limit_s must be > 0, got {time_limit_s!r}")
-        if int(max_draws) != max_draws or max_draws < 1:
-            raise ValueError(f"searcher.max_draws must be an integer >= 1, got {max_draws!r}")
-        self.budget = int(budget)
-        self.time_limit_s = float(time_limit_s)
-        self.max_draws = int(max_draws)
+    def __init__(self, cfg: RandomShootingConfig | None = None, *, model: Any = None, **params: Any) -> None:
+        cfg = configure(RandomShootingConfig, cfg, params)
+        self.cfg = cfg
+        self.budget = cfg.budget
+        self.time_limit_s = float(cfg.time_limit_s)
+        self.max_draws = cfg.max_draws
 
     def _draw(self, problem: SearchProblem, rng: np.random.Generator) -> State | None:
         """One random walk from the root: a terminal state, or None at a dead end."""
@@ -64,10 +78,12 @@ class RandomShooting:
         best: Evaluation | None = None
         draws = dead_ends = repeats = n_checks = 0
         check_time = 0.0
-        stop = "max_draws"
-        while draws < self.max_draws:
+        while True:
             if n_checks >= self.budget:
                 stop = "budget"
+                break
+            if draws >= self.max_draws:
+                stop = "max_draws"
                 break
             if time.perf_counter() - start >= self.time_limit_s:
                 stop = "time_limit"
@@ -102,6 +118,6 @@ class RandomShooting:
                 "dead_ends": float(dead_ends),
                 "cache_hits": float(repeats),
                 "check_time_s": check_time,
-                "stopped_by_" + stop: 1.0,
             },
+            stopped_by=stop,
         )
