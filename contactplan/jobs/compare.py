@@ -28,6 +28,7 @@ TRIAL_COLUMNS = [
     "trial",
     "seed",
     "status",
+    "stopped_by",
     "valid",
     "time_s",
     "checks",

@@ -65,6 +65,7 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
     row: dict[str, Any] = {
         "seed": task.terrain.seed,
         "status": result.status,
+        "stopped_by": result.stopped_by,  # the limit that ended the search, or "found"
         "time_s": result.time_s,
         "checks": result.n_checks,
         "iterations": result.n_iterations,

@@ -107,6 +107,7 @@ def plan_task(
         "primitives": "+".join(task.primitives),
         "seed": task.seed,
         "status": result.status,
+        "stopped_by": result.stopped_by,  # the limit that ended the search, or "found"
         "time_s": result.time_s,
         "checks": result.n_checks,
         "iterations": result.n_iterations,
