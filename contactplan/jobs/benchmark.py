@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import json
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from contactplan.config import positive
 from contactplan.jobs.manipulation import (
@@ -21,7 +20,7 @@ from contactplan.jobs.manipulation import (
     summarise,
     timing_summary,
 )
-from contactplan.jobs.trials import task_seed, write_table
+from contactplan.jobs.trials import Trial, TrialRunner, log_tables, task_seed, write_table
 from contactplan.problems.cube.motion import check_primitives
 from contactplan.registry import JOBS
 
@@ -74,44 +73,47 @@ def benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, f
     Metrics per group G: ``G/success_rate``, ``G/time_mean_s``, ``G/time_worst_s``, ``G/force_err_mean_N``,
     ... (the summary columns), plus ``all/success_rate`` and ``all/time_mean_s``.
     """
-    trials = int(cfg.trials)
-    if trials < 1:
-        raise ValueError(f"trials must be >= 1, got {trials}")
-    groups = [list(g) for g in cfg.job.tasks]
-    if not groups and not cfg.get("task_file"):
-        raise ValueError("job.tasks is empty and no task_file is given")
     comp = build_components(cfg)
     box = comp.problem.box
-    work: list[tuple[str, int, Any]] = []
     if cfg.get("task_file"):
-        work = [("task_file", i, task) for i, task in enumerate(load_task_file(cfg.task_file, comp.problem))]
+        tasks = load_task_file(cfg.task_file, comp.problem)
+        work = [
+            Trial(f"task_file/{i:03d}", {"task": "task_file", "trial": i}, tasks[i])
+            for i in range(len(tasks))
+        ]
     else:
-        for g, prims in enumerate(groups):
-            name = "+".join(prims)
-            for t in range(trials):
-                seq = task_seed(cfg.seed, g, t)
-                rng = np.random.default_rng(seq)
-                work.append(
-                    (
-                        name,
-                        t,
-                        comp.problem.sample_task(rng, seed=int(seq.generate_state(1)[0]), primitives=prims),
-                    )
-                )
-    rows: list[dict[str, Any]] = []
-    from tqdm import tqdm
+        work = [
+            Trial(f"{'+'.join(prims)}/{t:03d}", {"task": "+".join(prims), "trial": t}, (g, list(prims)))
+            for g, prims in enumerate(cfg.job.tasks)
+            for t in range(int(cfg.trials))
+        ]
+    order = {trial.key: i for i, trial in enumerate(work)}
 
-    for name, t, task in tqdm(work, desc="benchmark", unit="task", disable=not cfg.job.progress):
-        rng = np.random.default_rng(task_seed(cfg.seed, 10_000 + len(rows), t))
-        plan_path = run_dir / "plans" / name / f"trial_{t:03d}.json"
-        row = plan_task(
+    def run_one(trial: Trial) -> dict[str, Any]:
+        if isinstance(trial.payload, tuple):
+            g, prims = trial.payload
+            seq = task_seed(cfg.seed, g, trial.columns["trial"])
+            seed = int(seq.generate_state(1)[0])
+            task = comp.problem.sample_task(np.random.default_rng(seq), seed=seed, primitives=prims)
+        else:
+            task = trial.payload
+        # the searcher's generator: the trial's place in the run and its number (as before the runner)
+        rng = np.random.default_rng(task_seed(cfg.seed, 10_000 + order[trial.key], trial.columns["trial"]))
+        plan_path = run_dir / "plans" / trial.columns["task"] / f"trial_{trial.columns['trial']:03d}.json"
+        return plan_task(
             task, comp, rng, force_tol=cfg.job.force_tol, torque_tol=cfg.job.torque_tol, plan_path=plan_path
         )
-        row.update(task=name, trial=t)
-        rows.append(row)
-        # keep what is done on disk as it comes, so an interrupted benchmark loses nothing
-        with open(run_dir / "trials.jsonl", "a") as fh:
-            fh.write(json.dumps({k: v for k, v in row.items() if k != "plan_file"}, default=float) + "\n")
+
+    runner = TrialRunner(
+        run_dir,
+        config=OmegaConf.to_container(cfg, resolve=True),
+        logger=logger,
+        desc="benchmark",
+        progress=cfg.job.progress,
+    )
+    rows = runner.run(
+        work, run_one, describe=lambda r: f"{r['status']} in {r['time_s']:.3f} s, {r['checks']} checks"
+    )
     write_table(rows, TRIAL_COLUMNS, run_dir / "trials")
     names = list(dict.fromkeys(r["task"] for r in rows))
     inertia = float(box.inertia[0, 0])
@@ -121,8 +123,15 @@ def benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, f
     md += "\nWhere the time goes (median seconds per trial):\n\n"
     md += write_table(timing, TIMING_COLUMNS, run_dir / "timing")
     print(md, end="")
-    logger.log_table("benchmark/summary", SUMMARY_COLUMNS, [[s[c] for c in SUMMARY_COLUMNS] for s in summary])
-    logger.log_table("benchmark/trials", TRIAL_COLUMNS, [[r.get(c, "") for c in TRIAL_COLUMNS] for r in rows])
+    log_tables(
+        logger,
+        "benchmark",
+        [
+            ("summary", SUMMARY_COLUMNS, summary),
+            ("timing", TIMING_COLUMNS, timing),
+            ("trials", TRIAL_COLUMNS, rows),
+        ],
+    )
     metrics: dict[str, float] = {}
     for s in summary:
         for c in SUMMARY_COLUMNS[1:]:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 import re
 import time
@@ -12,11 +11,18 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from contactplan.config import ConfigError, at_least, check_method, positive, require
-from contactplan.jobs.manipulation import SUMMARY_COLUMNS, Components, build_components, plan_task, summarise
-from contactplan.jobs.trials import markdown_table, task_seed, write_table
+from contactplan.jobs.manipulation import (
+    SUMMARY_COLUMNS,
+    Components,
+    build_components,
+    describe_row,
+    plan_task,
+    summarise,
+)
+from contactplan.jobs.trials import Trial, TrialRunner, log_tables, markdown_table, task_seed, write_table
 from contactplan.problems.cube.motion import check_primitives
 from contactplan.registry import JOBS
 
@@ -211,25 +217,6 @@ def sorted_trials(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
     return sorted(rows, key=lambda r: (r["group_index"], r["trial"], r["method_index"]))
 
 
-def _task_work(cfg: DictConfig, groups: list[list[str]], shard: int, n_shards: int) -> list[tuple[int, int]]:
-    trials = int(cfg.trials)
-    return [(g, t) for g in range(len(groups)) for t in range(trials) if t % n_shards == shard]
-
-
-def _jsonable(row: dict[str, Any]) -> dict[str, Any]:
-    out = {}
-    for k, v in row.items():
-        if isinstance(v, (np.bool_, bool)):
-            out[k] = bool(v)
-        elif isinstance(v, (np.integer,)):
-            out[k] = int(v)
-        elif isinstance(v, (np.floating, float)):
-            out[k] = float(v) if np.isfinite(v) else None
-        else:
-            out[k] = v
-    return out
-
-
 def run_trial(
     method: Method,
     comp: Components,
@@ -358,7 +345,6 @@ def compare_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, flo
     ``.../force_err_mean_N``, ... (the benchmark's summary columns), ``<method>/all/success_rate``,
     ``<method>/all/time_mean_s``, ``<method>/all/errors`` and ``all/trials``.
     """
-    from tqdm import tqdm
 
     from contactplan.viz.tables import plot_time_per_method
 
@@ -374,38 +360,42 @@ def compare_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, flo
             cfg, method=m.node, method_path=f"job.methods.{m.key}", problem=problem
         )
         problem = comps[m.key].problem
-    work = _task_work(cfg, groups, shard, n_shards)
+    work = [
+        Trial(f"{'+'.join(groups[g])}/{t:03d}/{m.key}", {"shard": shard}, (g, t, m))
+        for g in range(len(groups))
+        for t in range(trials)
+        if t % n_shards == shard
+        for m in methods
+    ]
+    if not work:
+        raise ConfigError(
+            "job.shard", f"= {shard} of job.n_shards = {n_shards} has no trials (trials = {trials})"
+        )
     log.info(
         "compare: %d methods (%s) on %d tasks (shard %d of %d)",
         len(methods),
         ", ".join(m.key for m in methods),
-        len(work),
+        len(work) // len(methods),
         shard,
         n_shards,
     )
-    jsonl = run_dir / "trials.jsonl"
-    jsonl.write_text("")
-    rows: list[dict[str, Any]] = []
-    bar = tqdm(total=len(work) * len(methods), desc="compare", unit="trial", disable=not cfg.job.progress)
-    for g, t in work:
-        for m in methods:
-            row = run_trial(m, comps[m.key], cfg, g, groups[g], t, run_dir)
-            row["shard"] = shard
-            rows.append(row)
-            # on disk as it comes: an interrupted run loses nothing already computed
-            with open(jsonl, "a") as fh:
-                fh.write(json.dumps(_jsonable(row)) + "\n")
-            bar.update()
-    bar.close()
-    if not rows:
-        raise ValueError(
-            f"job.shard = {shard} of job.n_shards = {n_shards} has no trials (trials = {trials})"
-        )
+
+    def run_one(trial: Trial) -> dict[str, Any]:
+        g, t, m = trial.payload
+        return run_trial(m, comps[m.key], cfg, g, groups[g], t, run_dir)
+
+    runner = TrialRunner(
+        run_dir,
+        config=OmegaConf.to_container(cfg, resolve=True),
+        logger=logger,
+        desc="compare",
+        progress=cfg.job.progress,
+    )
+    rows = runner.run(work, run_one, describe=lambda r: f"{r['method']}: {describe_row(r)}")
     write_table(sorted_trials(rows), TRIAL_COLUMNS, run_dir / "trials")
     md, table = write_comparison(rows, run_dir)
     print(md, end="")
     png = plot_time_per_method(rows, run_dir / "time_per_method.png")
-    logger.log_table("compare/table", TABLE_COLUMNS, [[s[c] for c in TABLE_COLUMNS] for s in table])
-    logger.log_table("compare/trials", TRIAL_COLUMNS, [[r.get(c, "") for c in TRIAL_COLUMNS] for r in rows])
+    log_tables(logger, "compare", [("table", TABLE_COLUMNS, table), ("trials", TRIAL_COLUMNS, rows)])
     logger.log_image("compare/time_per_method", png)
     return table_metrics(rows, table)

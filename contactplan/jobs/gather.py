@@ -19,7 +19,7 @@ from contactplan.jobs.compare import (
     table_metrics,
     write_comparison,
 )
-from contactplan.jobs.trials import markdown_table, write_table
+from contactplan.jobs.trials import markdown_table, read_trials, write_table
 from contactplan.registry import JOBS
 
 log = logging.getLogger(__name__)
@@ -90,14 +90,10 @@ def read_subrun(path: Path, sweep_dir: Path) -> SubRun:
     trials = None
     jsonl = path / "trials.jsonl"
     if jsonl.exists():
-        trials = []
-        for i, line in enumerate(jsonl.read_text().splitlines()):
-            if not line.strip():
-                continue
-            try:
-                trials.append(_restore(json.loads(line)))
-            except json.JSONDecodeError as err:
-                raise ValueError(f"sub-run {name}: trials.jsonl line {i + 1} is not JSON: {err}") from err
+        try:
+            trials = [_restore(row) for row in read_trials(jsonl)]
+        except ValueError as err:
+            raise ValueError(f"sub-run {name}: {err}") from err
     return SubRun(name, overrides, metrics, trials)
 
 
@@ -173,7 +169,7 @@ def merge_shards(runs: list[SubRun]) -> list[Unit]:
 
 
 def _restore(row: dict[str, Any]) -> dict[str, Any]:
-    """JSON holds NaN as null: the numbers back to NaN, so that the summaries treat them as compare does."""
+    """Runs before the trial runner wrote NaN as null: those numbers back to NaN, as compare computes them."""
     numeric = ("force_error", "torque_error", "force_error_max", "torque_error_max", "time_s")
     return {**row, **{k: np.nan for k in numeric if k in row and row[k] is None}}
 

@@ -165,6 +165,11 @@ def plan_task(
     return row
 
 
+def describe_row(row: dict[str, Any]) -> str:
+    """One trial row in a few words, for the log."""
+    return f"{row['status']} in {row['time_s']:.3f} s, {row['checks']} checks"
+
+
 def _sequence_text(state: tuple) -> str:
     """Modes as 'f0/f1' per segment with '-' for a free finger, e.g. '-/3 2/3 ...'."""
     return " ".join("/".join("-" if s < 0 else str(s) for s in mode) for mode in state)

@@ -8,11 +8,11 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from contactplan.config import positive
-from contactplan.jobs.manipulation import build_components, load_task_file, plan_task
-from contactplan.jobs.trials import task_seed, write_table
+from contactplan.jobs.manipulation import build_components, describe_row, load_task_file, plan_task
+from contactplan.jobs.trials import Trial, TrialRunner, task_seed, write_table
 from contactplan.registry import JOBS
 
 log = logging.getLogger(__name__)
@@ -64,21 +64,18 @@ def plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]
     else:
         rng = np.random.default_rng(task_seed(cfg.seed, 0, 0))
         tasks = [comp.problem.sample_task(rng, seed=int(cfg.seed))]
-    rows = []
-    for i, task in enumerate(tasks):
+
+    def run_one(trial: Trial) -> dict[str, Any]:
+        i = trial.columns["task"]
         rng = np.random.default_rng(task_seed(cfg.seed, 1, i))
         plan_path = run_dir / "plans" / f"task_{i:03d}.json"
         row = plan_task(
-            task, comp, rng, force_tol=cfg.job.force_tol, torque_tol=cfg.job.torque_tol, plan_path=plan_path
-        )
-        rows.append(row)
-        log.info(
-            "task %d (%s): %s in %.3f s, %d checks",
-            i,
-            row["primitives"],
-            row["status"],
-            row["time_s"],
-            row["checks"],
+            trial.payload,
+            comp,
+            rng,
+            force_tol=cfg.job.force_tol,
+            torque_tol=cfg.job.torque_tol,
+            plan_path=plan_path,
         )
         if cfg.job.plot and row["plan_file"]:
             png = plot_plan(plan_path, run_dir / "plots" / f"task_{i:03d}.png")
@@ -87,6 +84,13 @@ def plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]
             )
             logger.log_image(f"plan/task_{i:03d}", png)
             logger.log_image(f"plan/task_{i:03d}_frames", frames)
+        return row
+
+    runner = TrialRunner(
+        run_dir, config=OmegaConf.to_container(cfg, resolve=True), logger=logger, desc="plan", progress=False
+    )
+    work = [Trial(f"task_{i:03d}", {"task": i}, task) for i, task in enumerate(tasks)]
+    rows = runner.run(work, run_one, describe=lambda r: f"({r['primitives']}) {describe_row(r)}")
     md = write_table(rows, PLAN_COLUMNS, run_dir / "plan_summary")
     print(md, end="")
     logger.log_table("plan/summary", PLAN_COLUMNS, [[r.get(c, "") for c in PLAN_COLUMNS] for r in rows])

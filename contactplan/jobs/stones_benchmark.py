@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import logging
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -11,10 +10,10 @@ from typing import Any, ClassVar
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from contactplan.config import require
+from contactplan.config import make_config, require
 from contactplan.jobs.locomotion import TIMING_COLUMNS, build_locomotion, plan_stones_task
 from contactplan.jobs.stones_plan import PLAN_COLUMNS, plan_folder
-from contactplan.jobs.trials import task_seed, write_table
+from contactplan.jobs.trials import Trial, TrialRunner, log_tables, task_seed, write_table
 from contactplan.plans import save_plan
 from contactplan.registry import JOBS
 
@@ -41,6 +40,7 @@ class StonesBenchmarkJobConfig:
 
     reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "method", "checker", "simulator", "trials")
     name: str = "stones_benchmark"
+    progress: bool = True
     settings: dict[str, dict[str, Any]] = field(
         default_factory=lambda: {
             "alpha0": {"alpha_xy": 0.0, "alpha_h": 0.0},
@@ -63,64 +63,70 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
     ``plan_file`` says which). A map counts as solved when its row's ``success`` holds. Metrics per setting S:
     ``S/success_rate``, ``S/time_median_s``, ``S/time_worst_s``, ``S/checks_median``, ``S/checks_worst``.
     """
-    trials = int(cfg.trials)
-    if trials < 1:
-        raise ValueError(f"trials must be >= 1, got {trials}")
-    settings = OmegaConf.to_container(cfg.job.settings, resolve=True)
-    if not isinstance(settings, dict) or not settings:
-        raise ValueError(
-            "job.settings must map setting names to problem overrides, e.g. {alpha0: {alpha_xy: 0}}"
-        )
-    rows: list[dict[str, Any]] = []
-    summary: list[dict[str, Any]] = []
-    metrics: dict[str, float] = {}
-    jsonl = run_dir / "trials.jsonl"
-    jsonl.parent.mkdir(parents=True, exist_ok=True)
-    for g, (setting, overrides) in enumerate(settings.items()):
-        comp = build_locomotion(cfg, overrides or {})
-        group: list[dict[str, Any]] = []
-        for t in range(trials):
-            seq = task_seed(cfg.seed, g, t)
-            task = comp.problem.sample_task(np.random.default_rng(seq), seed=int(seq.generate_state(1)[0]))
-            rng = np.random.default_rng(task_seed(cfg.seed, 1000 + g, t))
-            row, plan = plan_stones_task(task, comp, rng)
-            row.update(setting=setting, trial=t)
-            row["plan_file"] = ""
-            if plan:
-                rel = Path(plan_folder(row)) / setting / f"trial_{t:03d}.json"
-                save_plan(plan, run_dir / rel)
-                row["plan_file"] = str(rel)
-                if not row["valid"]:
-                    log.warning("%s map %d breaks the plan format: %s", setting, t, row["violations"])
-            with open(jsonl, "a") as fh:
-                fh.write(json.dumps(row, default=float) + "\n")
-            log.info(
-                "%s map %d: %s in %.2f s, %d checks, execution %s",
-                setting,
-                t,
-                row["status"],
-                row["time_s"],
-                row["checks"],
-                row.get("reason", ""),
-            )
-            group.append(row)
-        rows += group
-        s = _summary(setting, group)
-        summary.append(s)
-        metrics.update({f"{setting}/{k}": float(v) for k, v in s.items() if k != "setting"})
+    job = make_config(StonesBenchmarkJobConfig, cfg.job, path="job")
+    settings = job.settings
+    comps = {name: build_locomotion(cfg, overrides or {}) for name, overrides in settings.items()}
+    work = [
+        Trial(f"{setting}/{t:03d}", {"setting": setting, "trial": t}, g)
+        for g, setting in enumerate(settings)
+        for t in range(int(cfg.trials))
+    ]
+
+    def run_one(trial: Trial) -> dict[str, Any]:
+        g, setting, t = trial.payload, trial.columns["setting"], trial.columns["trial"]
+        comp = comps[setting]
+        seq = task_seed(cfg.seed, g, t)
+        task = comp.problem.sample_task(np.random.default_rng(seq), seed=int(seq.generate_state(1)[0]))
+        row, plan = plan_stones_task(task, comp, np.random.default_rng(task_seed(cfg.seed, 1000 + g, t)))
+        row["plan_file"] = ""
+        if plan:
+            rel = Path(plan_folder(row)) / setting / f"trial_{t:03d}.json"
+            save_plan(plan, run_dir / rel)
+            row["plan_file"] = str(rel)
+            if not row["valid"]:
+                log.warning("%s map %d breaks the plan format: %s", setting, t, row["violations"])
+        return row
+
+    runner = TrialRunner(
+        run_dir,
+        config=OmegaConf.to_container(cfg, resolve=True),
+        logger=logger,
+        desc="stones_benchmark",
+        progress=job.progress,
+    )
+    rows = runner.run(
+        work,
+        run_one,
+        describe=lambda r: (
+            f"{r['status']} in {r['time_s']:.2f} s, {r['checks']} checks, "
+            f"{'success' if r['success'] else 'failure'} {r.get('reason', '')}"
+        ),
+    )
+    summary = [_summary(name, [r for r in rows if r["setting"] == name]) for name in settings]
+    metrics = {f"{s['setting']}/{k}": float(v) for s in summary for k, v in s.items() if k != "setting"}
     write_table(rows, TRIAL_COLUMNS, run_dir / "trials")
     md = write_table(summary, SUMMARY_COLUMNS, run_dir / "summary")
     timing = [_timing_summary(name, [r for r in rows if r["setting"] == name]) for name in settings]
     write_table(timing, TIMING_COLUMNS, run_dir / "timing")
     log.info("summary\n%s", md)
-    return metrics
+    log_tables(
+        logger,
+        "stones_benchmark",
+        [
+            ("summary", SUMMARY_COLUMNS, summary),
+            ("timing", TIMING_COLUMNS, timing),
+            ("trials", TRIAL_COLUMNS, rows),
+        ],
+    )
+    return {k: v for k, v in metrics.items() if np.isfinite(v)}
 
 
 def _timing_summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Medians over the maps of a setting of the per-search time split (s; MPC: ms per solve)."""
     out: dict[str, Any] = {"setting": setting, "time_median_s": float(np.median([r["time_s"] for r in rows]))}
     for key in TIMING_COLUMNS[2:]:
-        out[key] = float(np.nanmedian([r[key] for r in rows]))
+        values = np.array([r[key] for r in rows], dtype=float)
+        out[key] = float(np.median(values[np.isfinite(values)])) if np.isfinite(values).any() else np.nan
     return out
 
 

@@ -14,6 +14,7 @@ import contactplan.jobs.stones_benchmark as stones_benchmark
 import contactplan.jobs.stones_plan as stones_plan
 from contactplan.checkers.centroidal import CentroidalCheck
 from contactplan.jobs.locomotion import LocomotionComponents, plan_stones_task
+from contactplan.loggers.none import NullLogger
 from contactplan.problems.stepping_stones.problem import SteppingStonesProblem
 from contactplan.robots.solo12 import Solo12
 from contactplan.searchers.mcts import MCTS
@@ -80,12 +81,16 @@ def test_the_benchmark_does_not_count_a_rejected_plan(
     comp: LocomotionComponents, broken_rule, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     _built(monkeypatch, stones_benchmark, comp)
+    # job.settings merges with the default settings (alpha0, randomised), as a YAML override does
     cfg = OmegaConf.create({"seed": 0, "trials": 1, "job": {"settings": {"alpha0": {}}}})
-    metrics = stones_benchmark.stones_benchmark_job(cfg, run_dir=tmp_path, logger=None)
+    metrics = stones_benchmark.stones_benchmark_job(
+        cfg, run_dir=tmp_path, logger=NullLogger(run_dir=tmp_path, config={})
+    )
     assert metrics["alpha0/success_rate"] == 0.0
     assert (tmp_path / "rejected" / "alpha0" / "trial_000.json").is_file()
     assert not (tmp_path / "plans").exists()
-    (row,) = [json.loads(line) for line in (tmp_path / "trials.jsonl").read_text().splitlines()]
+    rows = [json.loads(line) for line in (tmp_path / "trials.jsonl").read_text().splitlines()]
+    (row,) = [r for r in rows if r["setting"] == "alpha0"]
     assert row["found"] is True and row["valid"] is False and row["success"] is False
     assert row["plan_file"] == str(Path("rejected") / "alpha0" / "trial_000.json")
     assert "success" in (tmp_path / "trials.md").read_text()
@@ -96,7 +101,9 @@ def test_stones_plan_reports_no_success_and_files_the_plan_as_rejected(
 ) -> None:
     _built(monkeypatch, stones_plan, comp)
     cfg = OmegaConf.create({"seed": 3, "task_file": None, "job": {"frames": False, "frame_every_s": 0.25}})
-    metrics = stones_plan.stones_plan_job(cfg, run_dir=tmp_path, logger=None)
+    metrics = stones_plan.stones_plan_job(
+        cfg, run_dir=tmp_path, logger=NullLogger(run_dir=tmp_path, config={})
+    )
     assert metrics["plan/found"] == 1.0 and metrics["plan/valid"] == 0.0
     assert (tmp_path / "rejected" / "plan.json").is_file()
     assert not (tmp_path / "plans" / "plan.json").exists()
