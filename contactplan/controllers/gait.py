@@ -9,7 +9,6 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from contactplan.config import require
-
 from contactplan.geometry import quintic
 from contactplan.solvers.centroidal_admm import CentroidalProblem, CentroidalSolution
 

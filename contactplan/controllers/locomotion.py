@@ -9,6 +9,7 @@ from typing import Any
 
 import numpy as np
 
+from contactplan.config import at_least, configure, positive, require
 from contactplan.controllers.gait import JumpGait
 
 log = logging.getLogger(__name__)
@@ -56,6 +57,27 @@ class ExecutionResult:
         return self.success
 
 
+@dataclass(frozen=True, kw_only=True)
+class ExecutionConfig:
+    """Parameters of :class:`JumpMPCExecutor` (see its Args); the physics checker's config extends it."""
+
+    replan_period: float = 0.05  # s between MPC solves
+    success_checks: int = 15  # consecutive checks on the goal stones that make a success
+    check_period: float = 0.025  # s between checks of the goal stones
+    stone_margin: float = 0.01  # m beyond the stone radius that still counts as on the stone
+    min_base_height: float = 0.08  # m above the lowest foothold under which the robot has fallen
+    extra_time: float = 0.5  # s after the last landing and the checks before a timeout
+    leg_drop: float = 0.22  # m, the largest CoM height above a swing foot's target (the legs' reach)
+    half_knot_lead: bool = True  # MPC x0 / CoM reference half a knot ahead (semi-implicit positions)
+    acceleration_feedforward: bool = True  # the planned forces' CoM acceleration enters the WBC
+    landing_blend: float = 0.05  # s from the touch-down base orientation to level
+
+    def __post_init__(self) -> None:
+        positive(self, "replan_period", "check_period", "leg_drop")
+        at_least(self, 1, "success_checks")
+        at_least(self, 0, "stone_margin", "extra_time", "landing_blend")
+
+
 class JumpMPCExecutor:
     """Executes a jump plan with MPC replanning on the centroidal ADMM and whole-body control.
 
@@ -66,6 +88,7 @@ class JumpMPCExecutor:
     feed-forward and the gait's foot trajectories, at the simulator's rate (1 kHz).
 
     Args:
+        cfg: the parameters below (``ExecutionConfig``; or its keys as keywords).
         robot: the Solo12 model (``contactplan.robots.solo12``).
         simulator: a ``contactplan.simulators`` backend.
         controller: the whole-body controller (``contactplan.controllers.whole_body``).
@@ -89,42 +112,37 @@ class JumpMPCExecutor:
 
     def __init__(
         self,
+        cfg: ExecutionConfig | None = None,
         *,
         robot: Any,
         simulator: Any,
         controller: Any,
         gait: JumpGait,
-        replan_period: float = 0.05,
-        success_checks: int = 15,
-        check_period: float = 0.025,
-        stone_margin: float = 0.01,
-        min_base_height: float = 0.08,
-        extra_time: float = 0.5,
-        leg_drop: float = 0.22,
-        half_knot_lead: bool = True,
-        acceleration_feedforward: bool = True,
-        landing_blend: float = 0.05,
+        **params: Any,
     ) -> None:
+        cfg = configure(ExecutionConfig, cfg, params) if not isinstance(cfg, ExecutionConfig) else cfg
         dt = simulator.dt
-        for key, value in (("replan_period", replan_period), ("check_period", check_period)):
-            ratio = value / dt
-            if value <= 0 or abs(ratio - round(ratio)) > 1e-6:
-                raise ValueError(
-                    f"checker.{key} must be a positive multiple of the simulator step {dt}, got {value}"
-                )
-        if not np.isfinite(landing_blend) or landing_blend < 0:
-            raise ValueError(f"checker.landing_blend must be >= 0 (s), got {landing_blend}")
-        if success_checks < 1:
-            raise ValueError(f"checker.success_checks must be >= 1, got {success_checks}")
+        for key in ("replan_period", "check_period"):
+            ratio = getattr(cfg, key) / dt
+            require(
+                abs(ratio - round(ratio)) <= 1e-6,
+                key,
+                f"must be a positive multiple of the simulator step {dt}, got {getattr(cfg, key)}",
+            )
+        self.cfg = cfg
         self.robot, self.simulator, self.controller, self.gait = robot, simulator, controller, gait
-        self.replan_steps = round(replan_period / dt)
-        self.check_steps = round(check_period / dt)
-        self.success_checks = success_checks
-        self.stone_margin, self.min_base_height, self.extra_time = stone_margin, min_base_height, extra_time
-        self.leg_drop = leg_drop
-        self.half_knot_lead = half_knot_lead
-        self.acceleration_feedforward = acceleration_feedforward
-        self.landing_blend = float(landing_blend)
+        self.replan_steps = round(cfg.replan_period / dt)
+        self.check_steps = round(cfg.check_period / dt)
+        self.success_checks = cfg.success_checks
+        self.stone_margin, self.min_base_height, self.extra_time = (
+            cfg.stone_margin,
+            cfg.min_base_height,
+            cfg.extra_time,
+        )
+        self.leg_drop = cfg.leg_drop
+        self.half_knot_lead = cfg.half_knot_lead
+        self.acceleration_feedforward = cfg.acceleration_feedforward
+        self.landing_blend = cfg.landing_blend
         self._loaded_terrain: Any = None
 
     def run(

@@ -10,7 +10,6 @@ from typing import Any
 from contactplan.config import configure, one_of
 from contactplan.registry import LOGGERS
 
-
 WANDB_MODES = ("offline", "online", "disabled")
 
 
