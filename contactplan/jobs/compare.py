@@ -43,16 +43,28 @@ TRIAL_COLUMNS = [
     "force_error_max",
     "torque_error_max",
     "sequence",
+    "success_common",
     "plan_file",
     "error",
 ]
 
 # The numeric table (table.csv): the benchmark's summary columns with the method in front.
-TABLE_COLUMNS = ["task", "method", "label", *SUMMARY_COLUMNS[1:], "force_tol", "torque_tol"]
+TABLE_COLUMNS = [
+    "task",
+    "method",
+    "label",
+    *SUMMARY_COLUMNS[1:],
+    "force_tol",
+    "torque_tol",
+    "success_rate_common",
+    "common_force_tol",
+    "common_torque_tol",
+]
 
 # The paper's layout (table.md): time over all trials, errors over the successful ones; the paper's error
 # columns are the residuals divided by the mass and the inertia (m/s², rad/s²), the N and N·m ones follow;
-# the last column is the bound on a plan's mean residuals under which the method's plans count as valid.
+# "plan bound" is the bound on a plan's mean residuals under which the method's plans count as valid (the
+# paper's reading of the MIQP lifts it); the last column judges every method at the job's common bound.
 PAPER_COLUMNS = [
     "task",
     "method",
@@ -65,6 +77,7 @@ PAPER_COLUMNS = [
     "error mean [N, N·m]",
     "error worst [N, N·m]",
     "plan bound [N, N·m]",
+    "success at common bound [N, N·m]",
 ]
 
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9_.-]+$")
@@ -138,11 +151,15 @@ def summarise_methods(rows: list[dict[str, Any]]) -> list[dict[str, Any]]:
             if not sel:
                 continue
             s = summarise(group, sel, float(sel[0]["mass_kg"]), float(sel[0]["inertia_kgm2"]))
+            common = [r.get("success_common") for r in sel]
             s.update(
                 method=method,
                 label=label,
                 force_tol=sel[0].get("force_tol", np.nan),
                 torque_tol=sel[0].get("torque_tol", np.nan),
+                success_rate_common=np.nan if None in common else float(np.mean(common)),
+                common_force_tol=sel[0].get("common_force_tol", np.nan),
+                common_torque_tol=sel[0].get("common_torque_tol", np.nan),
             )
             table.append(s)
     return table
@@ -152,7 +169,7 @@ def table_metrics(rows: list[dict[str, Any]], table: list[dict[str, Any]]) -> di
     """Metrics ``<method>/<group>/<column>`` of every table row, and ``<method>/all/...`` over groups."""
     metrics: dict[str, float] = {}
     for s in table:
-        for c in SUMMARY_COLUMNS[1:]:
+        for c in [*SUMMARY_COLUMNS[1:], "success_rate_common"]:
             metrics[f"{s['method']}/{s['task']}/{c}"] = float(s[c])
     for method in dict.fromkeys(r["method"] for r in rows):
         sel = [r for r in rows if r["method"] == method]
@@ -190,6 +207,12 @@ def paper_rows(table: list[dict[str, Any]]) -> list[dict[str, Any]]:
                 "error mean [N, N·m]": _pair(s["force_err_mean_N"], s["torque_err_mean_Nm"], ".2e"),
                 "error worst [N, N·m]": _pair(s["force_err_worst_N"], s["torque_err_worst_Nm"], ".2e"),
                 "plan bound [N, N·m]": _pair(float(s["force_tol"]), float(s["torque_tol"]), ".3g"),
+                "success at common bound [N, N·m]": (
+                    "—"
+                    if not np.isfinite(s["success_rate_common"])
+                    else f"{100 * s['success_rate_common']:.0f}% at "
+                    + _pair(float(s["common_force_tol"]), float(s["common_torque_tol"]), ".3g")
+                ),
             }
         )
     return out
@@ -247,6 +270,8 @@ def run_trial(
         "inertia_kgm2": float(comp.problem.box.inertia[0, 0]),
         "force_tol": method.force_tol,
         "torque_tol": method.torque_tol,
+        "common_force_tol": float(cfg.job.force_tol),
+        "common_torque_tol": float(cfg.job.torque_tol),
         "error": "",
     }
     rel = Path(method.key) / name / f"trial_{trial:03d}.json"
@@ -284,6 +309,13 @@ def run_trial(
         limit = cfg.job.time_limit_s
         if limit is not None and row["success"] and row["time_s"] > float(limit):
             row.update(success=False, status="time_limit")
+    # Every method judged at the job's bound too, so that the table compares like with like: the plan
+    # passed every rule at the method's own bound, and its mean residuals are within the common one.
+    row["success_common"] = bool(
+        row["success"]
+        and row["force_error"] <= base["common_force_tol"]
+        and row["torque_error"] <= base["common_torque_tol"]
+    )
     row.pop("primitives", None)
     return {**base, **row}
 

@@ -225,7 +225,8 @@ class _NoPlan:
 def _compare_cfg(**job):
     from omegaconf import OmegaConf
 
-    return OmegaConf.create({"seed": 0, "trials": 2, "job": {"time_limit_s": None, **job}})
+    job = {"time_limit_s": None, "force_tol": 5e-3, "torque_tol": 5e-4, **job}
+    return OmegaConf.create({"seed": 0, "trials": 2, "job": job})
 
 
 @pytest.mark.parametrize("searcher, status", [(_Raising(), "error"), (_NoPlan(), "no_plan")])
@@ -299,3 +300,24 @@ def test_bad_shards_name_the_key(shard, n_shards, key):
         make_config(CompareJobConfig, {"shard": shard, "n_shards": n_shards, "methods": methods}, path="job")
     ok = make_config(CompareJobConfig, {"shard": 1, "n_shards": 3, "methods": methods}, path="job")
     assert (ok.shard, ok.n_shards) == (1, 3)
+
+
+def test_every_method_is_also_judged_at_the_common_bound(tmp_path: Path):
+    """A method whose plans count at a lifted bound (the paper's MIQP reading) succeeds there, and the
+    table shows beside it the success at the job's bound, which its plans' residuals do not meet."""
+    from contactplan.jobs.compare import Method, paper_rows, run_trial, summarise_methods
+    from contactplan.jobs.manipulation import Components
+    from contactplan.problems.cube.problem import CubeProblem
+    from contactplan.searchers.mcts import MCTS
+    from contactplan.solvers.object_admm import ObjectADMM
+
+    loose = ObjectADMM(force_tol=2.0, torque_tol=0.5, max_iters=5, stall_checks=100)
+    comp = Components(CubeProblem(), MCTS(budget=3), loose, planner="mcts+object_admm")
+    lifted = Method("lifted", "lifted", 0, None, force_tol=1000.0, torque_tol=1000.0)
+    row = run_trial(lifted, comp, _compare_cfg(), 0, ["S"], 0, tmp_path)
+    assert row["success"] and row["force_error"] > 5e-3  # a plan only the lifted bound accepts
+    assert row["success_common"] is False
+    (s,) = summarise_methods([row])
+    assert s["success_rate"] == 1.0 and s["success_rate_common"] == 0.0
+    (paper,) = paper_rows([s])
+    assert paper["success"] == "100%" and paper["success at common bound [N, N·m]"] == "0% at 0.005, 0.0005"
