@@ -261,8 +261,11 @@ _NOT_JOB_KEYS = {"hydra", "experiment", "sweep"}
 def override_root_key(override: str) -> str | None:
     """The run-config key an override changes: ``+job.methods.a.solver.rho=3`` -> ``job``,
     ``method/searcher=random_shooting`` -> ``method``, ``searcher@method.searcher=x`` -> ``method``;
-    None for Hydra's and the experiment/sweep groups."""
-    key = override.split("=", 1)[0].lstrip("+~")
+    None for Hydra's and the experiment/sweep groups, and for deletions (``~problem``: taking out what a
+    job does not read is never refused)."""
+    if override.startswith("~"):
+        return None
+    key = override.split("=", 1)[0].lstrip("+")
     if "@" in key:
         key = key.split("@", 1)[1]
     root = key.replace("/", ".").split(".", 1)[0]

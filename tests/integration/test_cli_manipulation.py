@@ -68,7 +68,7 @@ def test_a_task_without_a_plan_is_a_result(tmp_path: Path):
     run = run_contactplan(
         "problem.primitives=[L]",
         "problem.mu=0.05",
-        "searcher.budget=3",
+        "method.searcher.budget=3",
         "job.plot=false",
         run_dir=tmp_path / "r",
     )
@@ -82,7 +82,7 @@ def test_a_task_without_a_plan_is_a_result(tmp_path: Path):
         (["problem.primitives=[X]"], "problem.primitives"),
         (["problem.mass=-1"], "problem.mass"),
         (["problem.contact_duration=3", "problem.horizon=29"], "problem.horizon"),
-        (["searcher.budget=0"], "searcher.budget"),
+        (["method.searcher.budget=0"], "method.searcher.budget"),
         (["+experiment=manip_primitives", "job.tasks=[[S],[Q]]"], "job.tasks"),
     ],
 )

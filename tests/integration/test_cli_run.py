@@ -13,7 +13,7 @@ from conftest import run_contactplan
 pytestmark = pytest.mark.slow
 
 # The planning groups are deleted from the defaults so that these runs test __main__ alone.
-ALONE = ["job=cp_tmp_echo", "~problem", "~robot", "~searcher", "~solver"]
+ALONE = ["job=cp_tmp_echo", "~problem", "~robot", "~method"]
 
 
 @pytest.fixture(scope="module")
@@ -22,7 +22,7 @@ def plugin_env(tmp_path_factory) -> dict[str, str]:
     site = tmp_path_factory.mktemp("site")
     pkg = site / "cp_tmp_plugin"
     (pkg / "conf" / "job").mkdir(parents=True)
-    for group in ("problem", "robot", "searcher", "solver"):
+    for group in ("problem", "robot", "method"):
         # Hydra reads `~group` as a deletion from the defaults only where the group exists somewhere.
         (pkg / "conf" / group).mkdir()
     (pkg / "__init__.py").write_text(

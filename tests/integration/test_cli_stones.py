@@ -60,7 +60,7 @@ def test_an_unreachable_goal_is_no_plan(tmp_path: Path):
     run = run_contactplan(
         *CENTROIDAL,
         f"task_file={tmp_path / 'gap.json'}",
-        "searcher.time_limit_s=5",
+        "method.searcher.time_limit_s=5",
         "problem.max_jumps=4",
         run_dir=tmp_path / "r",
     )

@@ -30,13 +30,12 @@ BASE = [
     "trials=1",
     "job.tasks=[[S],[R]]",
     "job.progress=false",
-    "+searcher@job.methods.rs.searcher=random_shooting",
-    "+solver@job.methods.rs.solver=object_admm",
+    "+method@job.methods.rs=random_shooting",
     "job.methods.rs.searcher.budget=20",
-    "+job.methods.rs.label=RS",
+    "job.methods.rs.label=RS",
     "job.methods.mcts_u.searcher.budget=50",
 ]
-NO_MIQP = ["~searcher@job.methods.miqp.searcher", "~solver@job.methods.miqp.solver", "~job.methods.miqp"]
+NO_MIQP = ["~method@job.methods.miqp", "~job.methods.miqp"]
 if HAVE_MIQP:
     TINY = [*BASE, "job.methods.miqp.searcher.time_limit_s=30"]
     METHODS = ["miqp", "mcts_u", "rs"]
@@ -139,7 +138,7 @@ def test_two_shards_in_a_joblib_multirun_and_gather_reproduce_a_single_run(tmp_p
         (["job.n_shards=2", "job.shard=2"], "job.shard"),
         (["job.n_shards=0"], "job.n_shards"),
         (["+job.methods.mcts_u.budget=3"], "job.methods.mcts_u.budget"),
-        (["job.methods.mcts_u.searcher.budget=0"], "searcher.budget"),
+        (["job.methods.mcts_u.searcher.budget=0"], "job.methods.mcts_u.searcher.budget"),
     ],
 )
 def test_bad_input_is_refused_at_start_naming_the_key(tmp_path: Path, overrides, key):

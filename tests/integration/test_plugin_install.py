@@ -43,7 +43,7 @@ def test_plugin_is_registered_after_load_all(installed):
 
 
 def test_plugin_searcher_is_selectable_from_the_cli(installed):
-    overrides = ["searcher=random_shooting", "searcher.budget=7", "--cfg", "job"]
+    overrides = ["method=random_shooting", "method.searcher.budget=7", "--cfg", "job"]
     cmd = [sys.executable, "-m", "contactplan", *overrides]
     proc = subprocess.run(cmd, cwd=REPO, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr[-3000:]
