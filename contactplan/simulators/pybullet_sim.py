@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+import contextlib
+import ctypes
 import os
+import sys
 import tempfile
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -28,6 +31,29 @@ def _quat_matrix(quat: Sequence[float]) -> np.ndarray:
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
     )
+
+
+@contextlib.contextmanager
+def _quiet_c_output() -> Iterator[None]:
+    """Send what C code prints to stdout and stderr (file descriptors 1 and 2) to /dev/null: pybullet
+    prints its build time on import and ``argv[0]=`` on each connection into the run's output. C's buffers
+    are flushed before the descriptors come back, so nothing leaks out later. Python errors still raise."""
+    libc = ctypes.CDLL(None)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = {fd: os.dup(fd) for fd in (1, 2)}
+    try:
+        with open(os.devnull, "w") as null:
+            for fd in saved:
+                os.dup2(null.fileno(), fd)
+            try:
+                yield
+            finally:
+                libc.fflush(None)
+    finally:
+        for fd, copy in saved.items():
+            os.dup2(copy, fd)
+            os.close(copy)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -80,12 +106,13 @@ class PyBulletSimulator:
         self, robot: Solo12, *, stones: np.ndarray, heights: np.ndarray, radius: float, removed: Sequence[int]
     ) -> None:
         """Build the scene (see ``Simulator.load``); a second call replaces the previous scene."""
-        import pybullet
-        from pybullet_utils import bullet_client
-
         xy, h, radius, kept = check_scene(stones, heights, radius, removed)
         if self._client is None:
-            self._client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+            with _quiet_c_output():
+                import pybullet
+                from pybullet_utils import bullet_client
+
+                self._client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
         p = self._client
         p.resetSimulation()
         p.setGravity(0.0, 0.0, -9.81)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import time
@@ -26,6 +27,8 @@ from contactplan.problems.stepping_stones.terrain import (
 )
 from contactplan.registry import PROBLEMS
 
+log = logging.getLogger(__name__)
+
 __all__ = ["SteppingStonesProblem", "SteppingStonesTask", "plan_json", "shaping"]
 
 State = tuple[Stance, ...]
@@ -49,19 +52,21 @@ class SteppingStonesTask:
     checker reports in a ``stats`` dict (``checker_<phase>_s``).
     """
 
+    # the search parameters come from the problem's config (SteppingStonesConfig holds their defaults)
     terrain: Terrain
-    foot_ellipse_scale: float = 1.1
-    d_step: float = 0.25
-    centre_ellipse_ratio: float = 0.65
-    stance_tolerance: float | None = None
-    keep_fraction: float = 1.0 / 3.0
-    max_jumps: int = 12
-    start_repeats: int = 2
-    reward_weight: float = 1.0
-    terminal_reward: str = "binary"
+    foot_ellipse_scale: float
+    d_step: float
+    centre_ellipse_ratio: float
+    stance_tolerance: float | None
+    keep_fraction: float
+    max_jumps: int
+    start_repeats: int
+    reward_weight: float
+    terminal_reward: str
     checker: Any = None
     robot: Any = None
     timing: dict[str, float] = field(default_factory=dict, repr=False)
+    checks_run: int = field(default=0, repr=False)  # dynamic checks so far (for the progress log)
     _successors: dict[Stance, tuple[Stance, ...]] = field(default_factory=dict, repr=False)
     _rewards: dict[Stance, float] = field(default_factory=dict, repr=False)
 
@@ -153,6 +158,13 @@ class SteppingStonesTask:
         else:
             reward = -self.reward_weight
         time_s = float(getattr(result, "time_s", wall))
+        self.checks_run += 1
+        # one line per dynamic check: a search spends seconds on each, and the run shows where it stands
+        why = "" if feasible else f" ({getattr(result, 'reason', '') or 'no reason given'})"
+        verdict = "feasible" if feasible else "infeasible"
+        log.info(
+            "dynamic check %d: %d jumps, %s%s in %.2f s", self.checks_run, len(state), verdict, why, wall
+        )
         return Evaluation(reward=reward, feasible=feasible, solution=result, time_s=time_s)
 
     # --------------------------------------------------------------- helpers
