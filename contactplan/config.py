@@ -118,6 +118,11 @@ def make_config(cls: type[C], node: Mapping[str, Any] | C | None, *, path: str) 
             raise ConfigError(_join(path, err.full_key), _first_line(err.msg)) from err
     if not isinstance(node, Mapping):
         raise ConfigError(path, f"must be a mapping of {cls.__name__} keys, got {node!r}")
+    # nested configs first, so that a value check of theirs names its own path (checker.gait.period)
+    for f in dataclasses.fields(cls):
+        sub = _dataclass_type(cls, f.name)
+        if sub is not None and isinstance(node.get(f.name), Mapping):
+            make_config(sub, node[f.name], path=_join(path, f.name))
     try:
         merged = OmegaConf.merge(schema_node(cls), node)
         return OmegaConf.to_object(merged)  # type: ignore[return-value]

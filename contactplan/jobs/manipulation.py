@@ -65,11 +65,21 @@ def load_task_file(path: str | Path, problem: Any) -> list[CubeTask]:
         where = f"task_file {path}, task {i}"
         if not isinstance(entry, dict) or "key_poses" not in entry:
             raise ValueError(f"{where}: each task is an object with 'key_poses' (and 'contact_duration')")
-        poses = np.asarray(entry["key_poses"], dtype=float)
-        if poses.ndim != 2 or poses.shape[1] != 7 or len(poses) < 2:
+        raw = entry["key_poses"]
+        if not isinstance(raw, list) or len(raw) < 2:
             raise ValueError(
                 f"{where}: key_poses must be a list of at least 2 poses [x, y, z, qx, qy, qz, qw]"
             )
+        for k, pose in enumerate(raw):
+            if (
+                not isinstance(pose, list)
+                or len(pose) != 7
+                or not all(isinstance(v, (int, float)) for v in pose)
+            ):
+                raise ValueError(
+                    f"{where}: key_poses[{k}] must be 7 numbers [x, y, z, qx, qy, qz, qw], got {pose!r}"
+                )
+        poses = np.asarray(raw, dtype=float)
         d = entry.get("contact_duration", problem.contact_duration)
         if not isinstance(d, int) or d < 1:
             raise ValueError(f"{where}: contact_duration must be an integer >= 1, got {d!r}")

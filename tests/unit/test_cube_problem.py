@@ -66,3 +66,15 @@ def test_low_friction_lift_has_no_plan():
     rng = np.random.default_rng(0)
     result = MCTS(budget=5).search(problem.sample_task(rng), ObjectADMM(), rng=rng)
     assert result.status == "no_plan" and result.n_checks == 5 and result.evaluation.reward < 1
+
+
+def test_a_task_file_pose_of_six_numbers_is_named(tmp_path):
+    import json
+
+    from contactplan.jobs.manipulation import load_task_file
+
+    pose = [0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0]
+    path = tmp_path / "tasks.json"
+    path.write_text(json.dumps([{"key_poses": [pose, pose[:6]], "contact_duration": 1}]))
+    with pytest.raises(ValueError, match=r"task 0: key_poses\[1\] must be 7 numbers"):
+        load_task_file(path, CubeProblem())
