@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import logging
 import os
 import sys
+
+log = logging.getLogger(__name__)
 
 _limiter = None
 
@@ -21,9 +24,11 @@ def limit_threads(n: int) -> None:
         raise ValueError(f"threads must be >= 1, got {n}")
     for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
         os.environ[var] = str(n)
-    from threadpoolctl import threadpool_limits
+    from threadpoolctl import threadpool_info, threadpool_limits
 
     _limiter = threadpool_limits(limits=n)  # kept: the limits hold for the life of the process
     torch = sys.modules.get("torch")
     if torch is not None:
         torch.set_num_threads(n)
+    pools = ", ".join(f"{p['internal_api']} {p['num_threads']}" for p in threadpool_info())
+    log.info("threads: %d per pool (%s)", n, pools or "no native pool loaded yet")
