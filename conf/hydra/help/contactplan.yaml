@@ -13,7 +13,7 @@ header: |
     python -m contactplan +experiment=manip_primitives trials=10 seed=1
     python -m contactplan +experiment=table1 trials=5              (MIQP vs MCTS^U, paper Table 1)
     python -m contactplan +experiment=stones_plan simulator=mujoco (Solo12 on stepping stones)
-    python -m contactplan searcher=random_shooting searcher.budget=50 hydra.run.dir=/tmp/run
+    python -m contactplan method=random_shooting method.searcher.budget=50 hydra.run.dir=/tmp/run
     python -m contactplan logger=wandb                     (offline; upload later with `wandb sync`)
 
   Runs are written to outputs/<job>/<name>/<date_time>/ (metrics.json, resolved config, log).
