@@ -30,6 +30,8 @@ def test_stones_plan_writes_a_plan_that_validates(tmp_path: Path):
     assert plan["jumps"][-1] == plan["goal"]
     assert plan["reported"]["dynamic_checks"] == m["plan/dynamic_checks"]
     assert (tmp_path / "r" / "terrain.png").stat().st_size > 10_000
+    # the search says where it stands: one log line per dynamic check
+    assert "dynamic check 1: " in (tmp_path / "r" / "contactplan.log").read_text()
 
 
 def test_a_map_file_is_planned_on_and_a_damaged_one_is_refused(tmp_path: Path):
