@@ -13,4 +13,6 @@ name: stones_benchmark
 trials: 20
 method:
   searcher:
-    time_limit_s: 90.0
+    # the budget (50 checks) and max_iterations (1 000 000 = the former 90 s, conf/method/stones_mcts.yaml)
+    # decide; 1 000 000 iterations take 77-100 s at 10-13 k it/s, 250 s at the 4 k it/s of a loaded box
+    time_limit_s: 300.0

@@ -13,4 +13,7 @@ defaults:
 name: stones_plan
 method:
   searcher:
-    time_limit_s: 300.0
+    # 3 000 000 iterations = the former 300 s at the measured 10-13 k it/s (conf/method/stones_mcts.yaml);
+    # the wall clock is a safety net
+    max_iterations: 3000000
+    time_limit_s: 900.0

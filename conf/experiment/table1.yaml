@@ -26,10 +26,15 @@ job:
       force_tol: 1000.0      # N
       torque_tol: 1000.0     # N·m
       solver:
-        time_limit_s: 60.0
+        # Limits: branch-and-bound nodes decide (deterministic), 60 s is a safety net. 1000 nodes = 38 s at
+        # the 26 nodes/s that SCIP reaches on a T = 10 model here (an S task solved to optimality: 779 nodes
+        # in 29.8 s); the first solution of every T = 10 model came at the root node (1 node, 1.3-3.2 s; 15
+        # tasks: python -m contactplan +experiment=table1 trials=3).
+        node_limit: 1000
+        time_limit_s: 60.0   # s, safety net (model building included)
         force_tol: 1000.0    # N, worst step
         torque_tol: 1000.0   # N·m, worst step
     mcts_u:
       searcher:
-        budget: 100
-        time_limit_s: 60.0
+        budget: 100            # checks: decides (deterministic); those runs needed at most 18
+        time_limit_s: 60.0     # s, safety net
