@@ -113,6 +113,8 @@ class PyBulletSimulator:
                 from pybullet_utils import bullet_client
 
                 self._client = bullet_client.BulletClient(connection_mode=pybullet.DIRECT)
+        import pybullet  # loaded above, quietly (a second import prints nothing)
+
         p = self._client
         p.resetSimulation()
         p.setGravity(0.0, 0.0, -9.81)
