@@ -125,6 +125,11 @@ def make_config(cls: type[C], node: Mapping[str, Any] | C | None, *, path: str) 
             make_config(sub, node[f.name], path=_join(path, f.name))
     try:
         merged = OmegaConf.merge(schema_node(cls), node)
+        # a mapping-valued key given in the node replaces its default rather than joining it, so that a
+        # composed node from which a key was deleted (~job.settings.randomised) does not get it back
+        for f in dataclasses.fields(cls):
+            if f.name in node and isinstance(node[f.name], Mapping) and _dataclass_type(cls, f.name) is None:
+                merged[f.name] = node[f.name]
         return OmegaConf.to_object(merged)  # type: ignore[return-value]
     except ConfigError as err:
         raise err.under(path) from None

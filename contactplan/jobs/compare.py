@@ -292,6 +292,7 @@ def run_trial(
         log.exception("method %s, group %s, trial %d failed", method.key, name, trial)
         row = {
             "status": "error",
+            "stopped_by": "error",
             "success": False,
             "valid": False,
             "time_s": time.perf_counter() - t0,
@@ -308,7 +309,7 @@ def run_trial(
             row["plan_file"] = str(Path("plans" if row["valid"] else "rejected") / rel)
         limit = cfg.job.time_limit_s
         if limit is not None and row["success"] and row["time_s"] > float(limit):
-            row.update(success=False, status="time_limit")
+            row.update(success=False, status="time_limit", stopped_by="job.time_limit_s")
     # Every method judged at the job's bound too, so that the table compares like with like: the plan
     # passed every rule at the method's own bound, and its mean residuals are within the common one.
     row["success_common"] = bool(

@@ -20,7 +20,7 @@ from contactplan.registry import JOBS
 log = logging.getLogger(__name__)
 
 
-TRIAL_COLUMNS = ["setting", "trial", *PLAN_COLUMNS, "stopped_by", "plan_file"]
+TRIAL_COLUMNS = ["setting", "trial", *PLAN_COLUMNS, "plan_file"]
 SUMMARY_COLUMNS = [
     "setting",
     "maps",

@@ -33,6 +33,7 @@ PLAN_COLUMNS = [
     "valid",
     "time_s",
     "checks",
+    "stopped_by",
     "jumps",
     "reason",
     "peak_torque_Nm",

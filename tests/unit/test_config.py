@@ -79,3 +79,11 @@ def test_the_run_check_refuses_an_override_the_job_does_not_read():
 )
 def test_override_root_key(override, root):
     assert override_root_key(override) == root
+
+
+def test_a_mapping_given_replaces_its_default():
+    from contactplan.jobs.stones_benchmark import StonesBenchmarkJobConfig
+
+    job = make_config(StonesBenchmarkJobConfig, {"settings": {"alpha0": {"alpha_xy": 0.0}}}, path="job")
+    assert job.settings == {"alpha0": {"alpha_xy": 0.0}}  # the default "randomised" is not added back
+    assert set(make_config(StonesBenchmarkJobConfig, {}, path="job").settings) == {"alpha0", "randomised"}

@@ -81,7 +81,6 @@ def test_the_benchmark_does_not_count_a_rejected_plan(
     comp: LocomotionComponents, broken_rule, monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     _built(monkeypatch, stones_benchmark, comp)
-    # job.settings merges with the default settings (alpha0, randomised), as a YAML override does
     cfg = OmegaConf.create({"seed": 0, "trials": 1, "job": {"settings": {"alpha0": {}}}})
     metrics = stones_benchmark.stones_benchmark_job(
         cfg, run_dir=tmp_path, logger=NullLogger(run_dir=tmp_path, config={})
@@ -89,8 +88,7 @@ def test_the_benchmark_does_not_count_a_rejected_plan(
     assert metrics["alpha0/success_rate"] == 0.0
     assert (tmp_path / "rejected" / "alpha0" / "trial_000.json").is_file()
     assert not (tmp_path / "plans").exists()
-    rows = [json.loads(line) for line in (tmp_path / "trials.jsonl").read_text().splitlines()]
-    (row,) = [r for r in rows if r["setting"] == "alpha0"]
+    (row,) = [json.loads(line) for line in (tmp_path / "trials.jsonl").read_text().splitlines()]
     assert row["found"] is True and row["valid"] is False and row["success"] is False
     assert row["plan_file"] == str(Path("rejected") / "alpha0" / "trial_000.json")
     assert "success" in (tmp_path / "trials.md").read_text()
