@@ -137,21 +137,9 @@ def make_config(cls: type[C], node: Mapping[str, Any] | C | None, *, path: str) 
         key = err.full_key
         message = _first_line(err.msg)
         if message.startswith("Key '") and " not in " in message:
-            message = f"is not a key here; allowed: {', '.join(_field_names(cls, str(key)))}"
+            # nested configs were checked first: an unknown key here is one of cls's own
+            message = f"is not a key here; allowed: {', '.join(f.name for f in dataclasses.fields(cls))}"
         raise ConfigError(_join(path, key), message) from None
-
-
-def _field_names(cls: type, key: str) -> list[str]:
-    """The fields of the dataclass that holds ``key`` (a dotted path below ``cls``)."""
-    owner = cls
-    for part in key.split(".")[:-1]:
-        fields = {f.name: f for f in dataclasses.fields(owner)}
-        nested = fields.get(part)
-        sub = _dataclass_type(owner, part) if nested is not None else None
-        if sub is None:
-            break
-        owner = sub
-    return [f.name for f in dataclasses.fields(owner)]
 
 
 def _dataclass_type(owner: type, field_name: str) -> type | None:
