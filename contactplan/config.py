@@ -58,6 +58,14 @@ def at_least(cfg: Any, minimum: float, *keys: str) -> None:
         require(value is not None and value >= minimum, key, f"must be >= {minimum}, got {value!r}")
 
 
+def counts(cfg: Any, *keys: str) -> None:
+    """Each of ``keys`` of ``cfg`` is an integer >= 1 (not a bool, not 2.5): iterations, budgets, trials."""
+    for key in keys:
+        value = getattr(cfg, key)
+        ok = isinstance(value, int) and not isinstance(value, bool) and value >= 1
+        require(ok, key, f"must be an integer >= 1, got {value!r}")
+
+
 def one_of(cfg: Any, key: str, allowed: Iterable[str]) -> None:
     """``cfg.<key>`` is one of ``allowed``."""
     allowed = tuple(allowed)

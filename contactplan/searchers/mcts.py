@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from contactplan.config import at_least, configure, one_of, positive, require
+from contactplan.config import at_least, configure, counts, one_of, positive, require
 from contactplan.problems.base import Evaluation, SearchProblem, SearchResult
 from contactplan.registry import SEARCHERS
 
@@ -54,13 +54,7 @@ class MCTSConfig:
     backup: str = "mean"  # mean (eq. 1) | max: a child scores the max over its children, recursively
 
     def __post_init__(self) -> None:
-        for key in ("budget", "max_iterations"):
-            value = getattr(self, key)
-            require(
-                isinstance(value, int) and not isinstance(value, bool) and value >= 1,
-                key,
-                f"must be an integer >= 1, got {value!r}",
-            )
+        counts(self, "budget", "max_iterations")
         positive(self, "time_limit_s")
         one_of(self, "selection", ("ucb", "puct"))
         one_of(self, "unvisited", ("random", "greedy"))

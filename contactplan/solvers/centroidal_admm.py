@@ -8,7 +8,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from contactplan.config import configure, require
+from contactplan.config import configure, counts, require
 from contactplan.geometry import skew
 from contactplan.registry import SOLVERS
 
@@ -321,13 +321,7 @@ class CentroidalADMMConfig:
                 key,
                 f"must be a finite number > 0, got {value!r}",
             )
-        for key in ("max_iters", "fista_iters"):
-            value = getattr(self, key)
-            require(
-                isinstance(value, int) and not isinstance(value, bool) and value >= 1,
-                key,
-                f"must be an integer >= 1, got {value!r}",
-            )
+        counts(self, "max_iters", "fista_iters")
         for key in ("weight_com", "weight_com_velocity", "weight_momentum"):
             value = getattr(self, key)
             try:

@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from contactplan.config import configure, positive, require
+from contactplan.config import configure, counts, positive
 from contactplan.problems.base import Evaluation, SearchProblem, SearchResult, State
 from contactplan.registry import SEARCHERS
 
@@ -27,13 +27,7 @@ class RandomShootingConfig:
     time_limit_s: float = 60.0  # s, wall clock of one search, checks included
 
     def __post_init__(self) -> None:
-        for key in ("budget", "max_draws"):
-            value = getattr(self, key)
-            require(
-                isinstance(value, int) and not isinstance(value, bool) and value >= 1,
-                key,
-                f"must be an integer >= 1, got {value!r}",
-            )
+        counts(self, "budget", "max_draws")
         positive(self, "time_limit_s")
 
 
