@@ -99,7 +99,7 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
         run_one,
         describe=lambda r: (
             f"{r['status']} in {r['time_s']:.2f} s, {r['checks']} checks, "
-            f"{'success' if r['success'] else 'failure'} {r.get('reason', '')}"
+            + ("success" if r["success"] else f"failure: {r.get('reason') or 'no reason given'}")
         ),
     )
     summary = [_summary(name, [r for r in rows if r["setting"] == name]) for name in settings]
