@@ -13,8 +13,8 @@ pytestmark = pytest.mark.slow
 # (overrides, the full key the error names). Refused by contactplan's check of the composed config, before
 # anything runs: the message is one line, "contactplan: error: ConfigError: <key> ...".
 AT_START = [
-    (["+job.trialz=3"], "job.trialz"),
-    (["problem.primitives=[SC,X]"], "problem.primitives"),  # Hydra's own hint for job.trialz=3; a + adds past the schema
+    (["+job.trialz=3"], "job.trialz"),  # Hydra's own hint for job.trialz=3; a + adds past the schema
+    (["problem.primitives=[SC,X]"], "problem.primitives"),
     (["seed=-1"], "seed"),
     (["trials=3"], "trials"),  # the plan job runs one task: trials is not read
     (["method.solver.rho=-1"], "method.solver.rho"),

@@ -61,7 +61,8 @@ def test_the_wheel_holds_every_config_and_module(wheel: Path):
     assert "hydra_plugins/contactplan_searchpath/searchpath.py" in names
     (meta,) = [n for n in names if n.endswith(".dist-info/METADATA")]
     text = zipfile.ZipFile(wheel).read(meta).decode()
-    assert "License-Expression: BSD-3-Clause" in text and "\nAuthor" in text and "Project-URL: Homepage" in text
+    assert "License-Expression: BSD-3-Clause" in text and "\nAuthor" in text
+    assert "Project-URL: Homepage" in text
 
 
 def test_a_non_editable_install_finds_its_configs_from_any_directory(wheel: Path, tmp_path: Path):
