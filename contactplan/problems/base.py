@@ -71,6 +71,7 @@ class SearchResult:
             wall clock ("time_limit"), "exhausted" (every plan was checked, or the solver proved that none
             is feasible), or the solver's own word ("crashed (...)", "error (...)"); "" from a searcher that
             does not say.
+        trace: the tree and the checks, when the searcher was asked to keep them (else None).
     """
 
     status: str
@@ -81,6 +82,21 @@ class SearchResult:
     time_s: float
     stats: dict[str, float] = field(default_factory=dict)
     stopped_by: str = ""
+    trace: SearchTrace | None = None
+
+
+@dataclass
+class SearchTrace:
+    """What a search saw, kept when asked (``keep_trace``): the data a learned guide is trained on.
+
+    Attributes:
+        root: the root of the search tree (a searcher's node type: ``state``, ``visits``, ``q`` and
+            ``children`` by action).
+        checks: every complete state the solver checked, with its evaluation (feasible, reward).
+    """
+
+    root: Any
+    checks: dict[State, Evaluation] = field(default_factory=dict)
 
 
 class Searcher(Protocol):

@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from contactplan.config import at_least, configure, counts, one_of, positive, require
-from contactplan.problems.base import Evaluation, SearchProblem, SearchResult
+from contactplan.problems.base import Evaluation, SearchProblem, SearchResult, SearchTrace
 from contactplan.registry import SEARCHERS
 
 
@@ -52,6 +52,10 @@ class MCTSConfig:
     rollout_depth: int | None = None  # null: roll out to a complete plan; k: k random actions, shaped reward
     unvisited: str = "random"  # random | greedy (the highest shaped reward first)
     backup: str = "mean"  # mean (eq. 1) | max: a child scores the max over its children, recursively
+    # False: go on after the first feasible plan until a limit (collection of search data, Appendix B:
+    # MCTS^U checks 200 candidate sequences); the result is then the best feasible plan found
+    stop_at_first: bool = True
+    keep_trace: bool = False  # return the tree and every check in SearchResult.trace (collection)
 
     def __post_init__(self) -> None:
         counts(self, "budget", "max_iterations")
@@ -94,6 +98,7 @@ class MCTS:
         self.time_limit_s = float(cfg.time_limit_s)
         self.selection, self.exploration = cfg.selection, float(cfg.exploration)
         self.rollout_depth, self.unvisited, self.backup = cfg.rollout_depth, cfg.unvisited, cfg.backup
+        self.stop_at_first, self.keep_trace = cfg.stop_at_first, cfg.keep_trace
         self.model = model
 
     def search(self, problem: SearchProblem, solver: Any, *, rng: np.random.Generator) -> SearchResult:
@@ -117,7 +122,7 @@ class MCTS:
             stats["check_time_s"] += ev.time_s
             if ev.reward > best[0]:
                 best = (ev.reward, state)
-            if ev.feasible and found is None:
+            if ev.feasible and (found is None or ev.reward > cache[found].reward):
                 found = state
             return ev.reward
 
@@ -160,12 +165,13 @@ class MCTS:
             time_s=time.perf_counter() - t0,
             stats=stats,
             stopped_by=stopped_by,
+            trace=SearchTrace(root=root, checks=dict(cache)) if self.keep_trace else None,
         )
 
     def _stop(self, found: Hashable | None, root: Node, n_checks: int, it: int, elapsed_s: float) -> str:
         """Why the search stops before its next iteration ("" to go on); a plan found wins a tie, the wall
         clock comes last."""
-        if found is not None:
+        if found is not None and self.stop_at_first:
             return "found"
         if root.exhausted:
             return "exhausted"

@@ -161,3 +161,20 @@ def test_decisions_without_the_solver_do_not_use_the_budget():
         assert problem.checks[-1][0] == 1 and all(s[0] == 0 for s in problem.checks[:-1])
         unchecked_seen += len(problem.checks) - 1
     assert unchecked_seen > 0, "no seed made an unchecked decision: the test shows nothing"
+
+
+def test_collection_searches_on_after_the_first_plan_and_keeps_its_trace():
+    """stop_at_first=False checks until the budget (Appendix B's search data); the trace holds the tree
+    (visits add up to the iterations) and every check."""
+    problem = ToyBits(n=4, target=(1, 0, 1, 1))
+    first = MCTS(budget=16, max_iterations=10_000).search(problem, None, rng=np.random.default_rng(0))
+    assert first.status == "found" and first.trace is None
+    problem = ToyBits(n=4, target=(1, 0, 1, 1))
+    mcts = MCTS(budget=16, max_iterations=10_000, stop_at_first=False, keep_trace=True)
+    result = mcts.search(problem, None, rng=np.random.default_rng(0))
+    assert result.status == "found" and result.state == (1, 0, 1, 1)
+    assert result.stopped_by == "exhausted" and result.n_checks == 16 > first.n_checks
+    assert set(result.trace.checks) == set(problem.checks) and len(result.trace.checks) == 16
+    root = result.trace.root
+    assert 0 < root.visits <= result.n_iterations  # an iteration that finds a branch exhausted backs up nothing
+    assert sum(c.visits for c in root.children.values()) == root.visits  # every backup passes a child
