@@ -176,5 +176,5 @@ def test_collection_searches_on_after_the_first_plan_and_keeps_its_trace():
     assert result.stopped_by == "exhausted" and result.n_checks == 16 > first.n_checks
     assert set(result.trace.checks) == set(problem.checks) and len(result.trace.checks) == 16
     root = result.trace.root
-    assert 0 < root.visits <= result.n_iterations  # an iteration that finds a branch exhausted backs up nothing
+    assert 0 < root.visits <= result.n_iterations  # an iteration on an exhausted branch backs up nothing
     assert sum(c.visits for c in root.children.values()) == root.visits  # every backup passes a child
