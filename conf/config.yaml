@@ -18,10 +18,12 @@ hydra:
     config:
       override_dirname:
         # Keys that do not tell two runs of a sweep apart stay out of the sub-folder names (seed stays in);
-        # job.objective is a metric name with a '/', which would nest folders.
+        # job.objective and job.dataset_dir hold a '/', which would nest folders.
         exclude_keys:
           - sweep
           - job.objective
+          - job.dataset_dir
+          - job.progress
           - logger
           - logger.mode
           - logger.project
