@@ -1,0 +1,1 @@
+"""Learning from MCTS search data: sharded datasets, data modules and training objectives."""
