@@ -34,6 +34,7 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.jobs.stones_benchmark",
     "contactplan.jobs.compare",
     "contactplan.jobs.gather",
+    "contactplan.jobs.collect",
 ]
 
 

@@ -1,0 +1,19 @@
+# @package _global_
+# Training data for the learned guides of the cube search (paper Appendix B): MCTS^U on seeded tasks of one
+# and two primitives with d = 3, searching on after the first feasible plan until it has checked 200
+# candidate sequences; every visited state is a sample (job collect). The paper's size: trials=... per
+# group over more groups; this default collects on a 2-core machine in minutes.
+#   python -m contactplan +experiment=manip_collect [trials=N] [job.dataset_dir=PATH]
+defaults:
+  - override /job: collect
+name: manip_collect
+trials: 20
+problem:
+  contact_duration: 3
+method:
+  searcher:
+    budget: 200            # checked candidate sequences per task
+    stop_at_first: false   # go on after the first feasible plan
+    keep_trace: true       # the tree and the checks are the data
+    max_iterations: 20000
+    time_limit_s: 300.0

@@ -1,0 +1,211 @@
+"""Job ``collect``: search data of cube tasks (visited states, visits, values, feasibility) as shards."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Hashable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from contactplan.config import ConfigError, at_least, counts, make_config, require
+from contactplan.jobs.manipulation import build_components
+from contactplan.jobs.trials import Trial, TrialRunner, task_seed
+from contactplan.problems.cube.motion import check_primitives
+from contactplan.registry import JOBS
+
+log = logging.getLogger(__name__)
+
+# Appendix B: motions of one and two primitives (the learned guide is then tested on longer chains).
+DEFAULT_TASKS = [["SC", "SC"], ["SC", "L"], ["SC", "P"], ["L", "P"], ["L"], ["P"]]
+
+
+@dataclass(frozen=True, kw_only=True)
+class CollectJobConfig:
+    """Job ``collect``: ``trials`` seeded tasks per group of ``tasks``, searched by the method with its tree
+    kept (``method.searcher.keep_trace``), every visited state a sample of the dataset in ``dataset_dir``.
+
+    One shard per task (``<group>_<trial>``), so a collection that is interrupted resumes where it stopped
+    (a task whose shard exists is skipped), and a multirun over ``shard`` / ``n_shards`` (joblib on one
+    machine, submitit on a cluster) writes into the same dataset with no two processes on one file.
+    """
+
+    reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "method", "trials")
+    name: str = "collect"
+    tasks: list[list[str]] = field(default_factory=lambda: [list(g) for g in DEFAULT_TASKS])
+    dataset_dir: str = "outputs/datasets/cube"  # the dataset folder (relative to the working directory)
+    shard: int = 0  # this run does the tasks t with t % n_shards == shard
+    n_shards: int = 1
+    max_segments: int = 20  # the mode window a model sees (the encoder's max_segments)
+    goal_horizon: int = 1  # segments ahead of the intermediate goal lambda(t) (SPEC: one segment)
+    min_visits: int = 1  # a visited state with fewer visits is not a sample
+    progress: bool = True
+    objective: str | None = None  # the metric a sweep optimises (returned by the run)
+
+    def __post_init__(self) -> None:
+        for i, group in enumerate(self.tasks):
+            check_primitives(list(group), f"tasks.{i}")
+        counts(self, "n_shards", "max_segments", "goal_horizon", "min_visits")
+        at_least(self, 0, "shard")
+        ok = self.shard < self.n_shards
+        require(ok, "shard", f"must be in [0, n_shards = {self.n_shards}), got {self.shard}")
+        require(bool(self.dataset_dir), "dataset_dir", "is empty: give the dataset folder")
+
+
+def _children(node: Any) -> dict[Hashable, Any]:
+    return node.children or {}
+
+
+def _value_target(node: Any) -> float:
+    """SPEC's value target: sum over the children of p * Q, p the normalised visit counts."""
+    visited = [c for c in node.children.values() if c.visits]
+    total = sum(c.visits for c in visited)
+    return sum(c.visits * c.q for c in visited) / total if total else float(node.q)
+
+
+def state_labels(checks: dict[Hashable, Any]) -> tuple[dict[Hashable, int], dict[Hashable, int]]:
+    """Per prefix of every checked complete state: how many checked completions lie below it and how many of
+    them were feasible (a prefix is a tuple of the first k modes)."""
+    below: dict[Hashable, int] = {}
+    feasible: dict[Hashable, int] = {}
+    for state, ev in checks.items():
+        for k in range(len(state) + 1):
+            prefix = tuple(state[:k])
+            below[prefix] = below.get(prefix, 0) + 1
+            feasible[prefix] = feasible.get(prefix, 0) + int(bool(ev.feasible))
+    return below, feasible
+
+
+def tree_samples(task: Any, root: Any, checks: dict[Hashable, Any], encoder: Any, *, min_visits: int) -> dict:
+    """The samples of one search: every expanded, visited state of the tree.
+
+    Each sample is the encoder's fields of the state plus ``policy`` (31,) float32, the visit counts of its
+    children normalised over the legal modes; ``value`` () float32, sum over children of p * Q (SPEC);
+    ``visits`` () int32; ``feasible`` () int8: 1 if a checked completion below it was feasible, 0 if every
+    checked completion below it failed, -1 when none was checked.
+    """
+    from contactplan.problems.cube.encoding import policy_target
+
+    below, feasible = state_labels(checks)
+    nodes = []
+    stack = [root]
+    while stack:
+        node = stack.pop()
+        kids = _children(node)
+        stack.extend(kids.values())
+        if kids and node.visits >= min_visits:
+            nodes.append(node)
+    if not nodes:
+        return {}
+    nodes.sort(key=lambda n: (len(n.state), n.state))  # a deterministic order, parents first
+    out = encoder.encode_batch(task, [n.state for n in nodes])
+    out["policy"] = np.stack(
+        [
+            policy_target({a: c.visits for a, c in n.children.items()}, legal)
+            for n, legal in zip(nodes, out["legal"], strict=True)
+        ]
+    )
+    out["value"] = np.array([_value_target(n) for n in nodes], dtype=np.float32)
+    out["visits"] = np.array([n.visits for n in nodes], dtype=np.int32)
+    labels = [-1 if tuple(n.state) not in below else int(feasible[tuple(n.state)] > 0) for n in nodes]
+    out["feasible"] = np.array(labels, dtype=np.int8)
+    return out
+
+
+@JOBS.register("collect", config=CollectJobConfig)
+def collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
+    """Search ``trials`` seeded tasks of each group of ``job.tasks`` and write their search data.
+
+    Task t of group g is drawn from SeedSequence([seed, g, t]) as in ``benchmark``; its shard
+    ``<group>_t<trial>`` in ``job.dataset_dir`` holds one row per visited state (``tree_samples``), and the
+    shard ``<group>_t<trial>_checks`` in ``<dataset_dir>/checks`` every checked complete mode sequence
+    (``modes`` (T, 2) int8, ``feasible`` bool, ``reward`` float32). Writes ``trials.jsonl`` / ``.md`` of the
+    run. Metrics: ``collect/tasks``, ``collect/samples``, ``collect/feasible_fraction`` (of labelled samples),
+    ``collect/checks_mean``.
+    """
+    from contactplan.learning.shards import shard_exists, write_shard
+    from contactplan.problems.cube.encoding import CubeEncoder
+
+    job = make_config(CollectJobConfig, cfg.job, path="job")
+    if not cfg.method.searcher.get("keep_trace"):
+        raise ConfigError("method.searcher.keep_trace", "must be true for job collect (it reads the tree)")
+    comp = build_components(cfg)
+    encoder = CubeEncoder(max_segments=job.max_segments, goal_horizon=job.goal_horizon)
+    root = Path(job.dataset_dir)
+    work = [
+        Trial(f"{'+'.join(prims)}_t{t:05d}", {"task": "+".join(prims), "trial": t}, (g, list(prims)))
+        for g, prims in enumerate(job.tasks)
+        for t in range(int(cfg.trials))
+        if t % job.n_shards == job.shard
+    ]
+    if not work:
+        raise ConfigError("job.shard", f"= {job.shard} of job.n_shards = {job.n_shards} has no tasks")
+
+    def run_one(trial: Trial) -> dict[str, Any]:
+        name = trial.key.replace("+", "-")
+        if shard_exists(root, name):
+            return {"status": "exists", "samples": 0, "checks": 0, "shard": name}
+        g, prims = trial.payload
+        seq = task_seed(cfg.seed, g, trial.columns["trial"])
+        seed = int(seq.generate_state(1)[0])
+        task = comp.problem.sample_task(np.random.default_rng(seq), seed=seed, primitives=prims)
+        rng = np.random.default_rng(task_seed(cfg.seed, 10_000 + g, trial.columns["trial"]))
+        result = comp.searcher.search(task, comp.solver, rng=rng)
+        samples = tree_samples(
+            task, result.trace.root, result.trace.checks, encoder, min_visits=job.min_visits
+        )
+        meta = {"group": trial.columns["task"], "trial": trial.columns["trial"], "task_seed": seed}
+        checked = list(result.trace.checks.items())
+        write_shard(
+            root / "checks",
+            f"{name}_checks",
+            {
+                "modes": np.array([[list(m) for m in state] for state, _ in checked], dtype=np.int8),
+                "feasible": np.array([bool(ev.feasible) for _, ev in checked]),
+                "reward": np.array([ev.reward for _, ev in checked], dtype=np.float32),
+            },
+            meta=meta,
+        )
+        if not samples:
+            raise RuntimeError(f"task {trial.key}: the search visited no state (its root is terminal?)")
+        encoding = {"max_segments": job.max_segments, "goal_horizon": job.goal_horizon}
+        write_shard(root, name, samples, meta={**meta, "encoding": encoding})
+        labels = samples["feasible"] if samples else np.zeros(0)
+        return {
+            "status": result.status,
+            "samples": len(labels),
+            "labelled": int((labels >= 0).sum()),
+            "feasible_samples": int((labels == 1).sum()),
+            "checks": result.n_checks,
+            "feasible_checks": int(sum(ev.feasible for _, ev in checked)),
+            "time_s": result.time_s,
+            "stopped_by": result.stopped_by,
+            "shard": name,
+        }
+
+    runner = TrialRunner(
+        run_dir,
+        config=OmegaConf.to_container(cfg, resolve=True),
+        logger=logger,
+        desc="collect",
+        progress=job.progress,
+    )
+    rows = runner.run(
+        work, run_one, describe=lambda r: f"{r['status']}, {r['samples']} samples, {r['checks']} checks"
+    )
+    new = [r for r in rows if r["status"] != "exists"]
+    labelled = sum(r.get("labelled", 0) for r in new)
+    log.info("collect: %d tasks run, %d already in %s", len(new), len(rows) - len(new), root)
+    metrics = {
+        "collect/tasks": float(len(rows)),
+        "collect/tasks_run": float(len(new)),
+        "collect/samples": float(sum(r["samples"] for r in new)),
+        "collect/feasible_fraction": (
+            sum(r.get("feasible_samples", 0) for r in new) / labelled if labelled else float("nan")
+        ),
+        "collect/checks_mean": float(np.mean([r["checks"] for r in new])) if new else float("nan"),
+    }
+    return {k: v for k, v in metrics.items() if np.isfinite(v)}
