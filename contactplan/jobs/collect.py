@@ -159,16 +159,21 @@ def collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, flo
         )
         meta = {"group": trial.columns["task"], "trial": trial.columns["trial"], "task_seed": seed}
         checked = list(result.trace.checks.items())
-        write_shard(
-            root / "checks",
-            f"{name}_checks",
-            {
-                "modes": np.array([[list(m) for m in state] for state, _ in checked], dtype=np.int8),
-                "feasible": np.array([bool(ev.feasible) for _, ev in checked]),
-                "reward": np.array([ev.reward for _, ev in checked], dtype=np.float32),
-            },
-            meta=meta,
-        )
+        # written first; a run killed between the two writes left it, and the rerun keeps it
+        if not shard_exists(root / "checks", f"{name}_checks"):
+            modes = np.array([[list(m) for m in state] for state, _ in checked], dtype=np.int8)
+            if not checked:  # keep the (N, segments, 2) shape of the other tasks' checks
+                modes = np.zeros((0, task.n_segments, 2), dtype=np.int8)
+            write_shard(
+                root / "checks",
+                f"{name}_checks",
+                {
+                    "modes": modes,
+                    "feasible": np.array([bool(ev.feasible) for _, ev in checked], dtype=bool),
+                    "reward": np.array([ev.reward for _, ev in checked], dtype=np.float32),
+                },
+                meta=meta,
+            )
         if not samples:
             raise RuntimeError(f"task {trial.key}: the search visited no state (its root is terminal?)")
         encoding = {"max_segments": job.max_segments, "goal_horizon": job.goal_horizon}

@@ -41,6 +41,11 @@ def test_collect_writes_a_shard_per_task_and_a_rerun_resumes(tmp_path: Path):
     assert again.metrics["collect/tasks_run"] == 0.0
     rows = [json.loads(line) for line in (tmp_path / "r2" / "trials.jsonl").read_text().splitlines()]
     assert {r["status"] for r in rows} == {"exists"}
+    # killed between its two writes: the checks shard is there, the samples shard not; the rerun redoes it
+    for suffix in (".npz", ".json"):
+        (data / f"S_t00001{suffix}").unlink()
+    third = run_contactplan(*args, run_dir=tmp_path / "r3")
+    assert third.metrics["collect/tasks_run"] == 1.0 and "S_t00001" in _manifest(data)
 
 
 @pytest.mark.parametrize("launcher", ["joblib", "submitit_local"])
