@@ -27,6 +27,8 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.solvers.centroidal_admm",
     "contactplan.checkers.physics",
     "contactplan.checkers.centroidal",
+    "contactplan.models.policy_value",
+    "contactplan.models.feasibility",
     "contactplan.jobs.plan",
     "contactplan.jobs.benchmark",
     "contactplan.jobs.sequence_stats",

@@ -16,8 +16,11 @@ REPO = Path(__file__).resolve().parents[1]
 NESTED = {
     "searcher": ("method.searcher", []),
     "solver": ("method.solver", []),
+    "model": ("method.model", []),
     "gait": ("checker.gait", ["+checker=centroidal"]),
 }
+# Nested groups that no option lists in its defaults (a method has no model until one is added).
+APPENDED = {"model"}
 
 
 def option_file(group: str, name: str) -> str:
@@ -34,7 +37,8 @@ def option_overrides(group: str, option: str, root_groups: set[str]) -> list[str
     """The overrides that select ``option`` of ``group`` where the configs use it."""
     if group in NESTED:
         package, base = NESTED[group]
-        return [*base, f"{group}@{package}={option}"]
+        prefix = "+" if group in APPENDED else ""
+        return [*base, f"{prefix}{group}@{package}={option}"]
     prefix = "" if group in root_groups else "+"
     return [f"{prefix}{group}={option}"]
 
