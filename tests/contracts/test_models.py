@@ -4,6 +4,7 @@ round-trips through a checkpoint without Hydra, and has the parameter count writ
 from __future__ import annotations
 
 import dataclasses
+import sys
 
 import pytest
 import torch
@@ -159,3 +160,12 @@ def test_parameter_count_of_the_yaml_config_is_written_down(name: str):
 @pytest.mark.parametrize(("name", "params", "count"), OTHER_COUNTS)
 def test_parameter_counts_of_other_configs(name: str, params: dict, count: int):
     assert count_parameters(build(name, **params)) == count
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_summary_without_torchinfo_lists_the_modules(name: str, monkeypatch):
+    model = build(name)
+    monkeypatch.setitem(sys.modules, "torchinfo", None)  # an import of it now fails
+    text = summary(model, batch_of(model))
+    assert f"{count_parameters(model):,} trainable parameters" in text
+    assert all(child in text for child, _ in model.named_children())
