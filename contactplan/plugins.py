@@ -37,6 +37,7 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.jobs.compare",
     "contactplan.jobs.gather",
     "contactplan.jobs.collect",
+    "contactplan.jobs.train",
 ]
 
 

@@ -1,0 +1,291 @@
+"""Job ``train``: a cube model (policy-value network or feasibility classifier) on a search dataset."""
+
+from __future__ import annotations
+
+import csv
+import logging
+import math
+import time
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar
+
+from omegaconf import DictConfig
+
+from contactplan.config import (
+    ConfigError,
+    at_least,
+    check_component,
+    counts,
+    make_config,
+    one_of,
+    positive,
+    require,
+)
+from contactplan.registry import JOBS, MODELS
+
+log = logging.getLogger(__name__)
+
+LOSSES = ("policy_value", "feasibility")
+#: The rows each loss trains on (SPEC: the classifier on all nodes, the network on positive nodes only).
+LOSS_SUBSET = {"policy_value": "feasible", "feasibility": "all"}
+#: ``contactplan.learning.datamodule.SUBSETS`` (not imported here: a config check imports no Lightning).
+SUBSETS = ("all", "labelled", "feasible")
+
+
+@dataclass(frozen=True, kw_only=True)
+class TrainJobConfig:
+    """Job ``train``: the model of ``model`` (a model node with ``name:``) trained by the objective ``loss``
+    on the shards of ``dataset_dir`` (``job=collect``'s output), split by task.
+
+    ``loss``: ``policy_value`` (visit cross-entropy + ``value_weight`` * value MSE, on the feasible rows) or
+    ``feasibility`` (class-balanced BCE on the labelled rows); None: the model's name. SPEC's recipe: Adam,
+    batch 128, 300 epochs. ``max_steps`` -1: no step limit. ``limit_val_batches``: Lightning's (a fraction
+    or a number of batches). The best model by ``val/loss`` is written to ``checkpoints/<model>.pt``.
+    """
+
+    reads: ClassVar[tuple[str, ...]] = ()
+    name: str = "train"
+    model: Any = None  # the model node (name: and its parameters), built by MODELS with path job.model
+    loss: str | None = None  # policy_value | feasibility (None: the model's name)
+    dataset_dir: str = "outputs/datasets/cube"
+    subset: str | None = None  # all | labelled | feasible (None: the loss's: feasible / all)
+    val_fraction: float = 0.2  # of the tasks (shards), held out whole
+    batch_size: int = 128
+    max_epochs: int = 300
+    max_steps: int = -1
+    lr: float = 1e-3
+    weight_decay: float = 0.0
+    value_weight: float = 1.0
+    limit_val_batches: Any = 1.0
+    accelerator: str = "cpu"
+    num_workers: int = 0
+    progress: bool = True
+    objective: str | None = None  # the metric a sweep optimises (returned by the run)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.model, Mapping) or "name" not in self.model:
+            raise ConfigError("model", "must be a model node with name: (e.g. model@job.model=policy_value)")
+        try:
+            check_component(MODELS, self.model, path="model")
+        except KeyError as err:
+            raise ConfigError("model.name", str(err.args[0])) from None
+        if self.loss is None:
+            require(
+                self.model["name"] in LOSSES,
+                "loss",
+                f"is not given and model {self.model['name']!r} is not one of {', '.join(LOSSES)}",
+            )
+            object.__setattr__(self, "loss", self.model["name"])
+        one_of(self, "loss", LOSSES)
+        if self.subset is not None:
+            one_of(self, "subset", SUBSETS)
+        require(
+            0.0 < self.val_fraction < 1.0, "val_fraction", f"must be in (0, 1), got {self.val_fraction!r}"
+        )
+        counts(self, "batch_size", "max_epochs")
+        require(
+            self.max_steps == -1 or self.max_steps >= 1,
+            "max_steps",
+            f"must be -1 or >= 1, got {self.max_steps!r}",
+        )
+        positive(self, "lr")
+        at_least(self, 0, "weight_decay", "value_weight", "num_workers")
+        v = self.limit_val_batches
+        ok = isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
+        ok = ok and (isinstance(v, int) or v <= 1.0)
+        require(
+            ok, "limit_val_batches", f"must be a fraction in (0, 1] or a number of batches >= 1, got {v!r}"
+        )
+        require(bool(self.dataset_dir), "dataset_dir", "is empty: give the dataset folder")
+
+
+def plot_curves(metrics_csv: Path, out: Path) -> Path | None:
+    """A PNG of the epoch curves in Lightning's CSV log: one panel per metric, train and val lines."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not metrics_csv.exists():
+        return None
+    with open(metrics_csv, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    series: dict[str, dict[str, list[tuple[float, float]]]] = {}
+    for row in rows:
+        epoch = row.get("epoch")
+        if epoch in (None, ""):
+            continue
+        for key, value in row.items():
+            if "/" not in key or value in (None, ""):
+                continue
+            stage, metric = key.split("/", 1)
+            if stage in ("train", "val"):
+                series.setdefault(metric, {}).setdefault(stage, []).append((float(epoch), float(value)))
+    if not series:
+        return None
+    names = sorted(series, key=lambda m: (m != "loss", m))
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 2.8), squeeze=False)
+    for ax, metric in zip(axes[0], names, strict=True):
+        for stage, points in sorted(series[metric].items()):
+            last: dict[float, float] = dict(points)  # one point per epoch (a re-validation overwrites)
+            xs = sorted(last)
+            ax.plot(xs, [last[x] for x in xs], marker="." if len(xs) < 30 else None, label=stage)
+        ax.set_title(metric)
+        ax.set_xlabel("epoch")
+        ax.legend(fontsize="small")
+    fig.tight_layout()
+    fig.savefig(out, dpi=100)
+    plt.close(fig)
+    return out
+
+
+@JOBS.register("train", config=TrainJobConfig)
+def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
+    """Train ``job.model`` with the objective ``job.loss`` on ``job.dataset_dir``.
+
+    Writes Lightning's CSV log (``lightning/metrics.csv``; also the run's wandb run when ``logger=wandb``),
+    its checkpoints (``lightning/checkpoints/``), the best model by ``val/loss`` as a contactplan checkpoint
+    ``checkpoints/<model>.pt`` (``contactplan.learning.checkpoint.load_checkpoint``) and ``curves.png``.
+    Metrics: the last epoch's ``train/...``; the best model's ``val/loss`` and ``val/...``; ``train/epochs``,
+    ``train/steps``, ``train/samples``, ``val/samples``, ``train/time_s``, ``model/parameters``.
+    """
+    import lightning.pytorch as pl
+    import torch
+    from lightning.pytorch.callbacks import ModelCheckpoint
+    from lightning.pytorch.loggers import CSVLogger, WandbLogger
+
+    from contactplan.learning.checkpoint import model_config_of, save_checkpoint
+    from contactplan.learning.datamodule import CubeSearchDataModule
+    from contactplan.learning.feasibility_objective import FeasibilityObjective
+    from contactplan.learning.policy_value_objective import PolicyValueObjective
+
+    job = make_config(TrainJobConfig, cfg.job, path="job")
+    seed = int(cfg.seed)
+    pl.seed_everything(seed, workers=True, verbose=False)
+    subset = job.subset or LOSS_SUBSET[job.loss]
+    data = CubeSearchDataModule(
+        job.dataset_dir,
+        subset=subset,
+        val_fraction=job.val_fraction,
+        batch_size=job.batch_size,
+        num_workers=job.num_workers,
+        seed=seed,
+    )
+    data.setup("fit")
+    model = MODELS.build(job.model, path="job.model")
+    model_name = str(job.model["name"])
+    if job.loss == "policy_value":
+        objective: pl.LightningModule = PolicyValueObjective(
+            model, lr=job.lr, weight_decay=job.weight_decay, value_weight=job.value_weight
+        )
+    else:
+        objective = FeasibilityObjective(
+            model, pos_weight=data.pos_weight(), lr=job.lr, weight_decay=job.weight_decay
+        )
+    n_params = sum(p.numel() for p in model.parameters() if p.requires_grad)
+    log.info(
+        "train %s (%d parameters, loss %s) on %s: %d train rows of %d tasks, %d val rows of %d tasks",
+        model_name,
+        n_params,
+        job.loss,
+        job.dataset_dir,
+        len(data.train_set),
+        len(data.train_tasks),
+        len(data.val_set),
+        len(data.val_tasks),
+    )
+
+    loggers: list[Any] = [CSVLogger(save_dir=str(run_dir), name="lightning", version="")]
+    if cfg.logger.name == "wandb":
+        # the run's wandb run, when the logger has one, so that the curves and the final metrics are one run
+        run = getattr(logger, "_run", None)
+        loggers.append(
+            WandbLogger(
+                save_dir=str(run_dir), offline=True, project=cfg.logger.get("project"), experiment=run
+            )
+        )
+    best = ModelCheckpoint(
+        dirpath=run_dir / "lightning" / "checkpoints",
+        monitor="val/loss",
+        mode="min",
+        filename="best-{epoch}",
+        save_last=True,
+        auto_insert_metric_name=False,
+    )
+    steps_per_epoch = math.ceil(len(data.train_set) / job.batch_size)
+    trainer = pl.Trainer(
+        accelerator=job.accelerator,
+        devices=1,
+        max_epochs=job.max_epochs,
+        max_steps=job.max_steps,
+        limit_val_batches=job.limit_val_batches,
+        deterministic=True,
+        enable_progress_bar=job.progress,
+        enable_model_summary=False,
+        num_sanity_val_steps=0,
+        logger=loggers,
+        callbacks=[best],
+        log_every_n_steps=max(1, min(50, steps_per_epoch)),
+        default_root_dir=str(run_dir),
+    )
+    start = time.perf_counter()
+    trainer.fit(objective, datamodule=data)
+    time_s = time.perf_counter() - start
+    train_metrics = {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("train/")}
+    epochs, steps = trainer.current_epoch, trainer.global_step
+
+    best_path = best.best_model_path
+    if best_path:
+        state = torch.load(best_path, map_location="cpu", weights_only=False)
+        objective.load_state_dict(state["state_dict"])
+        best_epoch = int(state.get("epoch", -1))
+    else:  # no validation ran (cannot happen with a val split; kept for safety)
+        best_epoch = -1
+    (val_metrics,) = trainer.validate(objective, datamodule=data, verbose=False)
+    val_metrics = {k: float(v) for k, v in val_metrics.items() if k.startswith("val/")}
+
+    meta = {
+        "loss": job.loss,
+        "dataset_dir": str(Path(job.dataset_dir).resolve()),
+        "train_tasks": data.train_tasks,
+        "val_tasks": data.val_tasks,
+        "subset": subset,
+        "seed": seed,
+        "epochs": epochs,
+        "steps": steps,
+        "best_epoch": best_epoch,
+        "metrics": {**train_metrics, **val_metrics},
+    }
+    if job.loss == "feasibility":
+        meta["pos_weight"] = data.pos_weight()
+    ckpt = save_checkpoint(
+        run_dir / "checkpoints" / f"{model_name}.pt",
+        model_name=model_name,
+        model_config=model_config_of(model),
+        model=model,
+        meta=meta,
+    )
+    figure = plot_curves(run_dir / "lightning" / "metrics.csv", run_dir / "curves.png")
+    log.info(
+        "train: %d epochs, %d steps in %.1f s; best epoch %d, val/loss %.4f; %s%s",
+        epochs,
+        steps,
+        time_s,
+        best_epoch,
+        val_metrics.get("val/loss", float("nan")),
+        ckpt,
+        f", {figure}" if figure else "",
+    )
+    return {
+        **train_metrics,
+        **val_metrics,
+        "train/epochs": float(epochs),
+        "train/steps": float(steps),
+        "train/best_epoch": float(best_epoch),
+        "train/samples": float(len(data.train_set)),
+        "val/samples": float(len(data.val_set)),
+        "train/time_s": time_s,
+        "model/parameters": float(n_params),
+    }
