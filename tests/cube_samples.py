@@ -1,0 +1,55 @@
+"""Synthetic cube search samples with the fields of job collect (for the learning tests)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from contactplan.learning.shards import write_shard
+
+N_MODES = 31
+SEGMENTS = 20
+
+
+def synthetic_task(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
+    """``n`` rows with the fields of job collect; row 0 a root, the last row terminal (no legal mode); the
+    value and the feasibility label are functions of the progress (learnable), 20 % of rows unlabelled."""
+    lengths = rng.integers(0, 6, n)
+    lengths[0] = 0
+    ids = np.full((n, SEGMENTS), -1, dtype=np.int16)
+    modes = np.full((n, SEGMENTS, 2), -1, dtype=np.int8)
+    for i, k in enumerate(lengths):
+        ids[i, :k] = rng.integers(0, N_MODES, k)
+    legal = rng.random((n, N_MODES)) < 0.4
+    legal[np.arange(n), rng.integers(0, N_MODES, n)] = True
+    legal[-1] = False
+    visits = rng.integers(0, 5, (n, N_MODES)) * legal
+    visits[np.arange(n), np.argmax(legal, axis=1)] += legal.any(axis=1)
+    total = visits.sum(1, keepdims=True)
+    policy = np.where(total > 0, visits / np.maximum(total, 1), 0.0).astype(np.float32)
+    progress = rng.random(n)
+    quat = rng.normal(size=(n, 4))
+    quat /= np.linalg.norm(quat, axis=1, keepdims=True)
+    return {
+        "modes": modes,
+        "mode_ids": ids,
+        "n_modes": lengths.astype(np.int16),
+        "pose": np.concatenate([0.05 * rng.normal(size=(n, 3)), quat], axis=1).astype(np.float32),
+        "goal": (0.1 * rng.normal(size=(n, 6))).astype(np.float32),
+        "progress": progress.astype(np.float32),
+        "legal": legal,
+        "policy": policy,
+        "value": np.tanh(2.0 * progress - 1.0).astype(np.float32),  # learnable from the inputs
+        "visits": total[:, 0].astype(np.int32),
+        "feasible": np.where(rng.random(n) < 0.2, -1, progress > 0.6).astype(np.int8),
+    }
+
+
+def write_synthetic(root: Path, *, tasks: int = 10, rows: int = 20, seed: int = 0) -> Path:
+    rng = np.random.default_rng(seed)
+    for t in range(tasks):
+        group = "SC-SC" if t % 2 else "SC-L"
+        meta = {"group": group.replace("-", "+"), "trial": t, "task_seed": int(rng.integers(1 << 31))}
+        write_shard(root, f"{group}_t{t:05d}", synthetic_task(rng, rows), meta=meta)
+    return root
