@@ -144,7 +144,7 @@ def cli() -> None:
     except PluginError as err:
         print(_one_line(err), file=sys.stderr)
         sys.exit(1)
-    register_schemas()
+    register_schemas(typed=not {"--help", "-h", "--hydra-help"} & set(sys.argv[1:]))
     main()
 
 

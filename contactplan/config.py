@@ -166,9 +166,15 @@ def _first_line(message: str) -> str:
     return str(message).strip().splitlines()[0] if message else ""
 
 
-def register_schemas() -> None:
+def register_schemas(*, typed: bool = True) -> None:
     """Store every registered component's config dataclass as ``schema/<kind>/<name>`` in Hydra's
-    ConfigStore (the YAML options name them in their defaults lists); call after ``plugins.load_all()``."""
+    ConfigStore (the YAML options name them in their defaults lists); call after ``plugins.load_all()``.
+
+    Args:
+        typed: False stores empty nodes under the same names, for ``--help``: Hydra copies the whole store
+            once per group option it lists, which the typed nodes make take seconds; the help then shows the
+            options and a config without defaults (``--cfg job`` prints them).
+    """
     from hydra.core.config_store import ConfigStore
 
     from contactplan.registry import ALL_REGISTRIES
@@ -178,12 +184,15 @@ def register_schemas() -> None:
         for name in registry.names():
             cls = registry.config_of(name)
             if cls is not None:
-                store.store(group=f"schema/{kind}", name=name, node=schema_node(cls))
+                store.store(group=f"schema/{kind}", name=name, node=schema_node(cls) if typed else {})
     from contactplan.controllers.gait import JumpGait
 
-    store.store(group="schema/gait", name="jump", node=schema_node(JumpGait))
-    store.store(group="schema", name="method", node=schema_node(MethodConfig))
-    store.store(group="schema", name="run", node=schema_node(RunConfig))
+    for group, name, cls in (
+        ("schema/gait", "jump", JumpGait),
+        ("schema", "method", MethodConfig),
+        ("schema", "run", RunConfig),
+    ):
+        store.store(group=group, name=name, node=schema_node(cls) if typed else {})
 
 
 @dataclasses.dataclass(frozen=True, kw_only=True)

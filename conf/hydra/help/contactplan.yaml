@@ -20,7 +20,7 @@ header: |
 
 footer: |
   Plugins installed with `pip install -e <plugin>` add their own options to the groups above.
-  Use --cfg job to print the composed config, --hydra-help for Hydra's own options,
+  Use --cfg job to print the composed config with every default, --hydra-help for Hydra's own options,
   HYDRA_FULL_ERROR=1 for full tracebacks.
 
 template: |
@@ -31,7 +31,7 @@ template: |
   $APP_CONFIG_GROUPS
 
   == Config ==
-  Override anything in the config (key=value, +new_key=value):
+  The components chosen by default (every key and its default: --cfg job; override any: key=value):
 
   $CONFIG
 
