@@ -41,8 +41,10 @@ class TrainJobConfig:
 
     ``loss``: ``policy_value`` (visit cross-entropy + ``value_weight`` * value MSE, on the feasible rows) or
     ``feasibility`` (class-balanced BCE on the labelled rows); None: the model's name. SPEC's recipe: Adam,
-    batch 128, 300 epochs. ``max_steps`` -1: no step limit. ``limit_val_batches``: Lightning's (a fraction
-    or a number of batches). The best model by ``val/loss`` is written to ``checkpoints/<model>.pt``.
+    batch 128, 300 epochs. ``max_steps`` -1: no step limit. ``patience``: early stopping on ``val/loss``
+    after that many epochs without improvement (None: train all ``max_epochs``). ``limit_val_batches``:
+    Lightning's (a fraction or a number of batches). The best model by ``val/loss`` is written to
+    ``checkpoints/<model>.pt``.
     """
 
     reads: ClassVar[tuple[str, ...]] = ()
@@ -59,6 +61,7 @@ class TrainJobConfig:
     weight_decay: float = 0.0
     value_weight: float = 1.0
     limit_val_batches: Any = 1.0
+    patience: int | None = None  # stop after this many epochs without a better val/loss (None: never)
     accelerator: str = "cpu"
     num_workers: int = 0
     progress: bool = True
@@ -85,6 +88,8 @@ class TrainJobConfig:
             0.0 < self.val_fraction < 1.0, "val_fraction", f"must be in (0, 1), got {self.val_fraction!r}"
         )
         counts(self, "batch_size", "max_epochs")
+        if self.patience is not None:
+            counts(self, "patience")
         require(
             self.max_steps == -1 or self.max_steps >= 1,
             "max_steps",
@@ -101,8 +106,9 @@ class TrainJobConfig:
         require(bool(self.dataset_dir), "dataset_dir", "is empty: give the dataset folder")
 
 
-def plot_curves(metrics_csv: Path, out: Path) -> Path | None:
-    """A PNG of the epoch curves in Lightning's CSV log: one panel per metric, train and val lines."""
+def plot_curves(metrics_csv: Path, out: Path, *, best_epoch: int | None = None) -> Path | None:
+    """A PNG of the epoch curves in Lightning's CSV log: one panel per metric, train and val lines, and a
+    dotted line at ``best_epoch`` (the checkpoint's) when given."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -132,6 +138,8 @@ def plot_curves(metrics_csv: Path, out: Path) -> Path | None:
             last: dict[float, float] = dict(points)  # one point per epoch (a re-validation overwrites)
             xs = sorted(last)
             ax.plot(xs, [last[x] for x in xs], marker="." if len(xs) < 30 else None, label=stage)
+        if best_epoch is not None and best_epoch >= 0:
+            ax.axvline(best_epoch, color="grey", linestyle=":", linewidth=1)
         ax.set_title(metric)
         ax.set_xlabel("epoch")
         ax.legend(fontsize="small")
@@ -153,7 +161,7 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
     """
     import lightning.pytorch as pl
     import torch
-    from lightning.pytorch.callbacks import ModelCheckpoint
+    from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
     from lightning.pytorch.loggers import CSVLogger, WandbLogger
 
     from contactplan.learning.checkpoint import model_config_of, save_checkpoint
@@ -214,6 +222,9 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
         save_last=True,
         auto_insert_metric_name=False,
     )
+    callbacks: list[Any] = [best]
+    if job.patience is not None:
+        callbacks.append(EarlyStopping(monitor="val/loss", mode="min", patience=job.patience))
     steps_per_epoch = math.ceil(len(data.train_set) / job.batch_size)
     trainer = pl.Trainer(
         accelerator=job.accelerator,
@@ -226,7 +237,7 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
         enable_model_summary=False,
         num_sanity_val_steps=0,
         logger=loggers,
-        callbacks=[best],
+        callbacks=callbacks,
         log_every_n_steps=max(1, min(50, steps_per_epoch)),
         default_root_dir=str(run_dir),
     )
@@ -243,7 +254,18 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
         best_epoch = int(state.get("epoch", -1))
     else:  # no validation ran (cannot happen with a val split; kept for safety)
         best_epoch = -1
-    (val_metrics,) = trainer.validate(objective, datamodule=data, verbose=False)
+    # the best model's validation metrics, by a trainer with no logger (they are not a point of the curves)
+    checker = pl.Trainer(
+        accelerator=job.accelerator,
+        devices=1,
+        limit_val_batches=job.limit_val_batches,
+        deterministic=True,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        enable_checkpointing=False,
+        logger=False,
+    )
+    (val_metrics,) = checker.validate(objective, datamodule=data, verbose=False)
     val_metrics = {k: float(v) for k, v in val_metrics.items() if k.startswith("val/")}
 
     meta = {
@@ -267,7 +289,7 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
         model=model,
         meta=meta,
     )
-    figure = plot_curves(run_dir / "lightning" / "metrics.csv", run_dir / "curves.png")
+    figure = plot_curves(run_dir / "lightning" / "metrics.csv", run_dir / "curves.png", best_epoch=best_epoch)
     log.info(
         "train: %d epochs, %d steps in %.1f s; best epoch %d, val/loss %.4f; %s%s",
         epochs,

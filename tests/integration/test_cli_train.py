@@ -13,7 +13,7 @@ from cube_samples import write_synthetic
 
 pytestmark = pytest.mark.slow
 
-SMOKE = ["job.max_steps=5", "job.batch_size=16", "job.limit_val_batches=1", "job.progress=false"]
+SMOKE = ["job.max_steps=8", "job.batch_size=16", "job.limit_val_batches=1", "job.progress=false"]
 
 
 @pytest.fixture(scope="module")
@@ -26,7 +26,7 @@ def test_train_policy_value_writes_metrics_a_checkpoint_and_curves(tmp_path: Pat
 
     run = run_contactplan("job=train", f"job.dataset_dir={dataset}", *SMOKE, run_dir=tmp_path / "r")
     m = run.metrics
-    assert m["train/steps"] == 5.0 and m["model/parameters"] == 42080.0
+    assert m["train/steps"] == 8.0 and m["train/epochs"] >= 2 and m["model/parameters"] == 42080.0
     for key in ("val/loss", "val/policy_kl", "val/value_mse", "val/top1", "train/loss"):
         assert key in m and m[key] == m[key], key  # present and not NaN
     model, meta = load_checkpoint(tmp_path / "r" / "checkpoints" / "policy_value.pt")
@@ -36,8 +36,11 @@ def test_train_policy_value_writes_metrics_a_checkpoint_and_curves(tmp_path: Pat
     batch = model.example_batch(3)
     assert model(batch)["policy_logits"].shape == (3, 31)
     with open(tmp_path / "r" / "lightning" / "metrics.csv", newline="") as fh:
-        columns = next(csv.reader(fh))
+        rows = list(csv.DictReader(fh))
+    columns = list(rows[0])
     assert "val/loss" in columns and "train/loss" in columns
+    epochs = [int(row["epoch"]) for row in rows if row["val/loss"]]
+    assert epochs == sorted(set(epochs))  # one validation per epoch (the best model's check is not logged)
     assert (tmp_path / "r" / "curves.png").stat().st_size > 1000
 
 

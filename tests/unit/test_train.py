@@ -268,5 +268,7 @@ def test_the_train_job_config_checks_its_keys():
         make_config(TrainJobConfig, {**node, "loss": "mse"}, path="job")
     with pytest.raises(ConfigError, match="job.val_fraction"):
         make_config(TrainJobConfig, {**node, "val_fraction": 0.0}, path="job")
+    with pytest.raises(ConfigError, match="job.patience"):
+        make_config(TrainJobConfig, {**node, "patience": 0}, path="job")
     with pytest.raises(ConfigError, match="job.limit_val_batches"):
         make_config(TrainJobConfig, {**node, "limit_val_batches": 1.5}, path="job")
