@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from contactplan.config import positive
 from contactplan.jobs.manipulation import (
@@ -106,7 +106,7 @@ def benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, f
 
     runner = TrialRunner(
         run_dir,
-        config=OmegaConf.to_container(cfg, resolve=True),
+        config=cfg,
         logger=logger,
         desc="benchmark",
         progress=cfg.job.progress,

@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from contactplan.config import ConfigError, at_least, counts, make_config, require
 from contactplan.jobs.manipulation import build_components
@@ -193,7 +193,7 @@ def collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, flo
 
     runner = TrialRunner(
         run_dir,
-        config=OmegaConf.to_container(cfg, resolve=True),
+        config=cfg,
         logger=logger,
         desc="collect",
         progress=job.progress,

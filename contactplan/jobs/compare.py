@@ -11,7 +11,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from contactplan.config import ConfigError, at_least, check_method, positive, require
 from contactplan.jobs.manipulation import (
@@ -419,7 +419,7 @@ def compare_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, flo
 
     runner = TrialRunner(
         run_dir,
-        config=OmegaConf.to_container(cfg, resolve=True),
+        config=cfg,
         logger=logger,
         desc="compare",
         progress=cfg.job.progress,

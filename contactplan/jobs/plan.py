@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from contactplan.config import positive
 from contactplan.jobs.manipulation import build_components, describe_row, load_task_file, plan_task
@@ -86,9 +86,7 @@ def plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]
             logger.log_image(f"plan/task_{i:03d}_frames", frames)
         return row
 
-    runner = TrialRunner(
-        run_dir, config=OmegaConf.to_container(cfg, resolve=True), logger=logger, desc="plan", progress=False
-    )
+    runner = TrialRunner(run_dir, config=cfg, logger=logger, desc="plan", progress=False)
     work = [Trial(f"task_{i:03d}", {"task": i}, task) for i, task in enumerate(tasks)]
     rows = runner.run(work, run_one, describe=lambda r: f"({r['primitives']}) {describe_row(r)}")
     md = write_table(rows, PLAN_COLUMNS, run_dir / "plan_summary")

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
 from contactplan.config import make_config, require
 from contactplan.jobs.locomotion import TIMING_COLUMNS, build_locomotion, plan_stones_task
@@ -89,7 +89,7 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
 
     runner = TrialRunner(
         run_dir,
-        config=OmegaConf.to_container(cfg, resolve=True),
+        config=cfg,
         logger=logger,
         desc="stones_benchmark",
         progress=job.progress,

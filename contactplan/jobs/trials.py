@@ -93,8 +93,13 @@ def read_trials(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
-def config_fingerprint(config: dict[str, Any]) -> dict[str, Any]:
-    """The part of a resolved run config that decides the trials' results (all but ``NEUTRAL_KEYS``)."""
+def config_fingerprint(config: Any) -> dict[str, Any]:
+    """The part of a run config (a mapping or a DictConfig, resolved here) that decides the trials' results
+    (all but ``NEUTRAL_KEYS``)."""
+    from omegaconf import DictConfig, OmegaConf
+
+    if isinstance(config, DictConfig):
+        config = OmegaConf.to_container(config, resolve=True)
     out = json.loads(json.dumps(config, default=str))
     for key in NEUTRAL_KEYS:
         node = out
@@ -136,15 +141,13 @@ class TrialRunner:
 
     Args:
         run_dir: the run directory.
-        config: the resolved run config (plain dict), for the resume check.
+        config: the run config (a DictConfig or a plain dict), for the resume check.
         logger: the run's logger (``log_metrics``).
         desc: the progress bar's label (the job's name).
         progress: show the progress bar.
     """
 
-    def __init__(
-        self, run_dir: Path, *, config: dict[str, Any], logger: Any, desc: str, progress: bool = True
-    ) -> None:
+    def __init__(self, run_dir: Path, *, config: Any, logger: Any, desc: str, progress: bool = True) -> None:
         self.run_dir = Path(run_dir)
         self.path = self.run_dir / TRIALS_FILE
         self.logger, self.desc, self.progress = logger, desc, progress
