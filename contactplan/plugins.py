@@ -29,6 +29,7 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.checkers.centroidal",
     "contactplan.models.policy_value",
     "contactplan.models.feasibility",
+    "contactplan.models.cube_guide",
     "contactplan.jobs.plan",
     "contactplan.jobs.benchmark",
     "contactplan.jobs.sequence_stats",

@@ -15,7 +15,17 @@ from contactplan.models import count_parameters, summary
 from contactplan.registry import MODELS
 
 plugins.load_all()
-NAMES = MODELS.names()
+
+
+# The networks: a model whose config names checkpoint files (``*_checkpoint``) is a guide built from trained
+# networks, not an nn.Module (contactplan/models/cube_guide.py); its own tests cover it.
+def _is_guide(name: str) -> bool:
+    config = MODELS.config_of(name)
+    keys = [f.name for f in dataclasses.fields(config)] if dataclasses.is_dataclass(config) else []
+    return any(key.endswith("_checkpoint") for key in keys)
+
+
+NAMES = [name for name in MODELS.names() if not _is_guide(name)]
 B = 4
 
 # Trainable parameters of each model with its YAML's config (computed once with count_parameters and written

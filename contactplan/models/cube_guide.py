@@ -1,0 +1,183 @@
+"""The learned guide of the cube search (paper sec. 3.2; SPEC "Tree search", learned guidance).
+
+A guide is no network: it is the encoder (:class:`~contactplan.problems.cube.encoding.CubeEncoder`) and the
+trained networks loaded from their checkpoints, behind the one method the tree search calls,
+``predict(problem, state, actions) -> (priors, value)`` (``MCTS(model=...)``). The policy-value network gives
+the priors (a softmax over the legal modes) and the value; the feasibility classifier, if given, gates it:
+where P(feasible) < ``feasibility_threshold`` the state gets a uniform prior and value 0, as in MCTS^U. The
+gate never removes a child, so the search stays complete (it only stops favouring that branch).
+
+Registry convention: a model whose config names checkpoint files (``*_checkpoint`` keys) is such a guide
+and not an ``nn.Module``; the network contract (``tests/contracts/test_models.py``) covers the others.
+
+torch is imported when a guide is built, never when this module is imported.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Hashable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from contactplan.config import counts, positive, require
+from contactplan.problems.cube.encoding import CubeEncoder, legal_mask, mode_index
+from contactplan.registry import MODELS
+
+HINT = "train one: +experiment=manip_train_policy_value"
+
+
+@dataclass(frozen=True, kw_only=True)
+class CubeGuideConfig:
+    """Parameters of :class:`CubeGuide` (``model=cube_guide``).
+
+    Attributes:
+        policy_value_checkpoint: the policy-value network's checkpoint (``job=train`` writes
+            ``<run_dir>/checkpoints/policy_value.pt``); required (null is refused when the config is built).
+        feasibility_checkpoint: the feasibility classifier's checkpoint, or null: no gate.
+        feasibility_threshold: P(feasible) below it gates the state (uniform prior, value 0), in (0, 1].
+        max_segments, goal_horizon: the :class:`CubeEncoder` the networks were trained with (the collection
+            writes them; the checkpoints of ``job=train`` do not record them).
+        torch_threads: ``torch.set_num_threads`` when the guide is built (one evaluation is a batch of one:
+            more threads do not help).
+    """
+
+    name: str = "cube_guide"
+    policy_value_checkpoint: str | None = None
+    feasibility_checkpoint: str | None = None
+    feasibility_threshold: float = 0.5
+    max_segments: int = 20
+    goal_horizon: int = 1
+    torch_threads: int = 1
+
+    def __post_init__(self) -> None:
+        counts(self, "max_segments", "goal_horizon", "torch_threads")
+        positive(self, "feasibility_threshold")
+        t = self.feasibility_threshold
+        require(t <= 1, "feasibility_threshold", f"must be in (0, 1], got {t!r}")
+        require(self.policy_value_checkpoint is not None, "policy_value_checkpoint", f"is required ({HINT})")
+        for key in ("policy_value_checkpoint", "feasibility_checkpoint"):
+            path = getattr(self, key)
+            if path is not None:
+                require(Path(path).expanduser().is_file(), key, f"file {path} does not exist")
+
+
+class _CachedEncoder(CubeEncoder):
+    """A :class:`CubeEncoder` that keeps ``segment_poses`` of the tasks it has seen (by ``id``, holding the
+    task so that the id is not reused; the last ``keep`` tasks)."""
+
+    keep = 8
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        object.__setattr__(self, "_poses", {})
+
+    def segment_poses(self, task: Any) -> tuple[np.ndarray, np.ndarray]:
+        cache: dict[int, tuple[Any, tuple[np.ndarray, np.ndarray]]] = self._poses  # type: ignore[attr-defined]
+        hit = cache.get(id(task))
+        if hit is not None and hit[0] is task:
+            return hit[1]
+        poses = super().segment_poses(task)
+        if len(cache) >= self.keep:
+            cache.pop(next(iter(cache)))
+        cache[id(task)] = (task, poses)
+        return poses
+
+
+class CubeGuide:
+    """Priors and values for :class:`~contactplan.searchers.mcts.MCTS` from the trained cube networks.
+
+    Attributes:
+        policy_value: the policy-value network (eval mode), ``feasibility``: the classifier or None.
+        encoder: the state encoder (``segment_poses`` cached per task).
+        stats: ``calls`` (predictions), ``gated`` (those the classifier gated), ``net_time_s`` (encoding and
+            network time of all calls, s).
+    """
+
+    def __init__(self, cfg: CubeGuideConfig, policy_value: Any, feasibility: Any = None) -> None:
+        self.cfg = cfg
+        self.policy_value, self.feasibility = policy_value, feasibility
+        self.threshold = float(cfg.feasibility_threshold)
+        self.encoder = _CachedEncoder(max_segments=cfg.max_segments, goal_horizon=cfg.goal_horizon)
+        self.stats = {"calls": 0, "gated": 0, "net_time_s": 0.0}
+
+    def _batch(self, problem: Any, state: Hashable, actions: Sequence[Any]) -> dict[str, Any]:
+        import torch
+
+        sample = self.encoder.encode_batch(problem, [state])
+        sample["legal"] = legal_mask(actions)[None, :]  # the children MCTS will make, in any case
+        dtypes = {"mode_ids": torch.long, "n_modes": torch.long, "legal": torch.bool}
+        return {
+            k: torch.from_numpy(np.ascontiguousarray(sample[k])).to(dtypes.get(k, torch.float32))
+            for k in ("mode_ids", "n_modes", "pose", "goal", "progress", "legal")
+        }
+
+    def p_feasible(self, problem: Any, state: Hashable, actions: Sequence[Any]) -> float | None:
+        """The classifier's P(feasible) of ``state`` (None without a classifier)."""
+        if self.feasibility is None:
+            return None
+        import torch
+
+        with torch.inference_mode():
+            logit = self.feasibility(self._batch(problem, state, actions))["feasible_logit"]
+        return float(torch.sigmoid(logit[0]))
+
+    def predict(self, problem: Any, state: Hashable, actions: Sequence[Any]) -> tuple[list[float], float]:
+        """Priors aligned with ``actions`` (summing to 1) and the value of ``state`` of ``problem`` (a
+        CubeTask); uniform and 0 where the classifier gates the state."""
+        import torch
+
+        t0 = time.perf_counter()
+        self.stats["calls"] += 1
+        actions = list(actions)
+        if not actions:
+            return [], 0.0
+        try:
+            batch = self._batch(problem, state, actions)
+            with torch.inference_mode():
+                if self.feasibility is not None:
+                    logit = float(self.feasibility(batch)["feasible_logit"][0])
+                    if 1.0 / (1.0 + math.exp(-logit)) < self.threshold:
+                        self.stats["gated"] += 1
+                        return [1.0 / len(actions)] * len(actions), 0.0
+                out = self.policy_value(batch)
+            logits = out["policy_logits"][0].double()
+            idx = torch.as_tensor([mode_index(a) for a in actions])
+            priors = torch.softmax(logits[idx], dim=0)
+            if not torch.isfinite(priors).all():
+                return [1.0 / len(actions)] * len(actions), float(out["value"][0])
+            return priors.tolist(), float(out["value"][0])
+        finally:
+            self.stats["net_time_s"] += time.perf_counter() - t0
+
+
+@MODELS.register("cube_guide", config=CubeGuideConfig)
+def build(cfg: CubeGuideConfig | None = None, **params: Any) -> CubeGuide:
+    """A :class:`CubeGuide` from its config: loads the checkpoints (torch is imported here)."""
+    import torch
+
+    from contactplan.config import configure
+
+    cfg = configure(CubeGuideConfig, cfg, params)
+    torch.set_num_threads(cfg.torch_threads)
+    policy_value = _load(cfg, "policy_value_checkpoint", ("policy_logits", "value"))
+    feasibility = None
+    if cfg.feasibility_checkpoint is not None:
+        feasibility = _load(cfg, "feasibility_checkpoint", ("feasible_logit",))
+    return CubeGuide(cfg, policy_value, feasibility)
+
+
+def _load(cfg: CubeGuideConfig, key: str, outputs: tuple[str, ...]) -> Any:
+    """The network of checkpoint ``cfg.<key>``; a ConfigError naming ``key`` if it lacks ``outputs``."""
+    from contactplan.learning.checkpoint import load_checkpoint
+
+    path = getattr(cfg, key)
+    net, _ = load_checkpoint(Path(path).expanduser())
+    shapes = net.output_shapes(1) if hasattr(net, "output_shapes") else {}
+    kind = type(net).__name__
+    require(set(outputs) <= set(shapes), key, f"{path} holds a {kind}, which has no {', '.join(outputs)}")
+    return net
