@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from contactplan.jobs.trials import search_columns
 from contactplan.plans import check_stepping_stones_plan
 from contactplan.problems.stepping_stones.problem import plan_json
 from contactplan.registry import CHECKERS, PROBLEMS, ROBOTS, SEARCHERS, SIMULATORS, SOLVERS
@@ -64,12 +65,7 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
     result = comp.searcher.search(task, comp.solver, rng=rng)
     row: dict[str, Any] = {
         "seed": task.terrain.seed,
-        "status": result.status,
-        "stopped_by": result.stopped_by,  # the limit that ended the search, or "found"
-        "time_s": result.time_s,
-        "checks": result.n_checks,
-        "iterations": result.n_iterations,
-        "check_time_s": result.stats.get("check_time_s", float("nan")),
+        **search_columns(result),
     }
     row.update(_time_split(task.timing, result.time_s))
     ev = result.evaluation

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig
 
+from contactplan.jobs.trials import search_columns
 from contactplan.plans import check_manipulation_plan, manipulation_residuals, save_plan
 from contactplan.problems.cube.motion import check_primitives
 from contactplan.problems.cube.problem import CubeTask, plan_json
@@ -116,12 +117,7 @@ def plan_task(
     row: dict[str, Any] = {
         "primitives": "+".join(task.primitives),
         "seed": task.seed,
-        "status": result.status,
-        "stopped_by": result.stopped_by,  # the limit that ended the search, or "found"
-        "time_s": result.time_s,
-        "checks": result.n_checks,
-        "iterations": result.n_iterations,
-        "check_time_s": result.stats.get("check_time_s", float("nan")),
+        **search_columns(result),
     }
     reach = task.timing.get("reachability_s", 0.0)
     check = row["check_time_s"]

@@ -28,6 +28,18 @@ def task_seed(seed: int, group: int, trial: int) -> np.random.SeedSequence:
     return np.random.SeedSequence([int(seed), int(group), int(trial)])
 
 
+def search_columns(result: Any) -> dict[str, Any]:
+    """The columns of a trial row that every planning job takes from its ``SearchResult``."""
+    return {
+        "status": result.status,
+        "stopped_by": result.stopped_by,  # the limit that ended the search, or "found"
+        "time_s": result.time_s,
+        "checks": result.n_checks,
+        "iterations": result.n_iterations,
+        "check_time_s": result.stats.get("check_time_s", float("nan")),
+    }
+
+
 def write_table(rows: list[dict[str, Any]], columns: list[str], path_stem: Path) -> str:
     """Write rows as ``<stem>.csv`` and ``<stem>.md``; return the Markdown."""
     path_stem.parent.mkdir(parents=True, exist_ok=True)
