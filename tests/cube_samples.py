@@ -29,6 +29,10 @@ def synthetic_task(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
     total = visits.sum(1, keepdims=True)
     policy = np.where(total > 0, visits / np.maximum(total, 1), 0.0).astype(np.float32)
     progress = rng.random(n)
+    feasible = np.where(rng.random(n) < 0.2, -1, progress > 0.6).astype(np.int8)
+    first_legal = np.argmax(legal, axis=1)
+    plans = np.zeros((n, N_MODES), dtype=np.float32)
+    plans[np.arange(n), first_legal] = (feasible == 1) & legal.any(axis=1)  # feasible plans' next mode
     quat = rng.normal(size=(n, 4))
     quat /= np.linalg.norm(quat, axis=1, keepdims=True)
     return {
@@ -40,9 +44,12 @@ def synthetic_task(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
         "progress": progress.astype(np.float32),
         "legal": legal,
         "policy": policy,
+        "policy_plans": plans,
         "value": np.tanh(2.0 * progress - 1.0).astype(np.float32),  # learnable from the inputs
         "visits": total[:, 0].astype(np.int32),
-        "feasible": np.where(rng.random(n) < 0.2, -1, progress > 0.6).astype(np.int8),
+        "checked": np.where(feasible >= 0, 3, 0).astype(np.int32),
+        "feasible_below": np.where(feasible == 1, 1, 0).astype(np.int32),
+        "feasible": feasible,
     }
 
 

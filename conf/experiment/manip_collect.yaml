@@ -7,6 +7,8 @@
 defaults:
   - override /job: collect
 name: manip_collect
+# Training seeds: apart from the seeds tables are evaluated on (0 and the hidden ones); never evaluate here.
+seed: 1000
 trials: 20
 problem:
   contact_duration: 3

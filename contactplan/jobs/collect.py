@@ -66,52 +66,80 @@ def _value_target(node: Any) -> float:
     return sum(c.visits * c.q for c in visited) / total if total else float(node.q)
 
 
-def state_labels(checks: dict[Hashable, Any]) -> tuple[dict[Hashable, int], dict[Hashable, int]]:
-    """Per prefix of every checked complete state: how many checked completions lie below it and how many of
-    them were feasible (a prefix is a tuple of the first k modes)."""
-    below: dict[Hashable, int] = {}
-    feasible: dict[Hashable, int] = {}
+def state_labels(checks: dict[Hashable, Any]) -> dict[Hashable, np.ndarray]:
+    """Per prefix of every checked complete state (a tuple of its first k modes, k < len): the statistics
+    of the checked completions below it, as a (3 + 31,) float64 row: [checked, feasible, reward sum, then
+    the count of feasible completions whose next mode is each of the 31 modes of ``encoding.MODES``]."""
+    from contactplan.problems.cube.encoding import N_MODES, mode_index
+
+    rows: dict[Hashable, np.ndarray] = {}
     for state, ev in checks.items():
-        for k in range(len(state) + 1):
-            prefix = tuple(state[:k])
-            below[prefix] = below.get(prefix, 0) + 1
-            feasible[prefix] = feasible.get(prefix, 0) + int(bool(ev.feasible))
-    return below, feasible
+        state = tuple(state)
+        for k in range(len(state)):
+            row = rows.get(state[:k])
+            if row is None:
+                row = rows[state[:k]] = np.zeros(3 + N_MODES)
+            row[0] += 1
+            row[2] += float(ev.reward)
+            if ev.feasible:
+                row[1] += 1
+                row[3 + mode_index(state[k])] += 1
+    return rows
 
 
 def tree_samples(task: Any, root: Any, checks: dict[Hashable, Any], encoder: Any, *, min_visits: int) -> dict:
-    """The samples of one search: every expanded, visited state of the tree.
+    """The samples of one search: every expanded state of the tree visited ``min_visits`` times, and every
+    incomplete prefix of every checked complete state (the states a rollout passed through).
 
-    Each sample is the encoder's fields of the state plus ``policy`` (31,) float32, the visit counts of its
-    children normalised over the legal modes; ``value`` () float32, sum over children of p * Q (SPEC);
-    ``visits`` () int32; ``feasible`` () int8: 1 if a checked completion below it was feasible, 0 if every
-    checked completion below it failed, -1 when none was checked.
+    Each sample is the encoder's fields of the state plus
+    ``policy`` (31,) float32: the visit counts of its tree children normalised over the legal modes (SPEC's
+    policy target; all zeros for a prefix outside the tree);
+    ``policy_plans`` (31,) float32: the next modes of the feasible checked completions below it, normalised
+    (all zeros where none was feasible): the modes that led to a feasible plan;
+    ``value`` () float32: sum over the tree children of p * Q (SPEC); outside the tree the mean reward of
+    the checked completions below it (the same Monte-Carlo estimate);
+    ``visits`` () int32 (0 outside the tree); ``checked`` / ``feasible_below`` () int32: checked completions
+    below it and how many were feasible;
+    ``feasible`` () int8: 1 if a checked completion below it was feasible, 0 if every checked completion
+    below it failed, -1 when none was checked.
     """
-    from contactplan.problems.cube.encoding import policy_target
+    from contactplan.problems.cube.encoding import N_MODES, policy_target
 
-    below, feasible = state_labels(checks)
-    nodes = []
+    labels = state_labels(checks)
+    tree: dict[Hashable, Any] = {}
     stack = [root]
     while stack:
         node = stack.pop()
         kids = _children(node)
         stack.extend(kids.values())
         if kids and node.visits >= min_visits:
-            nodes.append(node)
-    if not nodes:
+            tree[tuple(node.state)] = node
+    states = sorted(set(tree) | set(labels), key=lambda s: (len(s), s))  # deterministic, parents first
+    if not states:
         return {}
-    nodes.sort(key=lambda n: (len(n.state), n.state))  # a deterministic order, parents first
-    out = encoder.encode_batch(task, [n.state for n in nodes])
-    out["policy"] = np.stack(
-        [
-            policy_target({a: c.visits for a, c in n.children.items()}, legal)
-            for n, legal in zip(nodes, out["legal"], strict=True)
-        ]
-    )
-    out["value"] = np.array([_value_target(n) for n in nodes], dtype=np.float32)
-    out["visits"] = np.array([n.visits for n in nodes], dtype=np.int32)
-    labels = [-1 if tuple(n.state) not in below else int(feasible[tuple(n.state)] > 0) for n in nodes]
-    out["feasible"] = np.array(labels, dtype=np.int8)
+    out = encoder.encode_batch(task, states)
+    zeros = np.zeros(N_MODES, dtype=np.float32)
+    policy, plans, value = [], [], []
+    for state, legal in zip(states, out["legal"], strict=True):
+        node, row = tree.get(state), labels.get(state)
+        if node is not None:
+            policy.append(policy_target({a: c.visits for a, c in node.children.items()}, legal))
+            value.append(_value_target(node))
+        else:
+            policy.append(zeros)
+            value.append(row[2] / row[0])
+        if row is not None and row[1] > 0:
+            plans.append((row[3:] / row[1]).astype(np.float32))
+        else:
+            plans.append(zeros)
+    out["policy"] = np.stack(policy)
+    out["policy_plans"] = np.stack(plans)
+    out["value"] = np.array(value, dtype=np.float32)
+    out["visits"] = np.array([tree[s].visits if s in tree else 0 for s in states], dtype=np.int32)
+    stats = np.array([labels[s][:2] if s in labels else (0, 0) for s in states], dtype=np.int64)
+    out["checked"] = stats[:, 0].astype(np.int32)
+    out["feasible_below"] = stats[:, 1].astype(np.int32)
+    out["feasible"] = np.where(stats[:, 0] == 0, -1, stats[:, 1] > 0).astype(np.int8)
     return out
 
 

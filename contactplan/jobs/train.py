@@ -32,6 +32,8 @@ LOSSES = ("policy_value", "feasibility")
 LOSS_SUBSET = {"policy_value": "feasible", "feasibility": "all"}
 #: ``contactplan.learning.datamodule.SUBSETS`` (not imported here: a config check imports no Lightning).
 SUBSETS = ("all", "labelled", "feasible")
+#: ``contactplan.learning.datamodule.POLICY_FIELDS``.
+POLICY_FIELDS = ("policy", "policy_plans")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -39,7 +41,8 @@ class TrainJobConfig:
     """Job ``train``: the model of ``model`` (a model node with ``name:``) trained by the objective ``loss``
     on the shards of ``dataset_dir`` (``job=collect``'s output), split by task.
 
-    ``loss``: ``policy_value`` (visit cross-entropy + ``value_weight`` * value MSE, on the feasible rows) or
+    ``loss``: ``policy_value`` (policy cross-entropy against ``policy_target`` + ``value_weight`` * value
+    MSE, on the feasible rows) or
     ``feasibility`` (class-balanced BCE on the labelled rows); None: the model's name. SPEC's recipe: Adam,
     batch 128, 300 epochs. ``max_steps`` -1: no step limit. ``patience``: early stopping on ``val/loss``
     after that many epochs without improvement (None: train all ``max_epochs``). ``limit_val_batches``:
@@ -53,6 +56,9 @@ class TrainJobConfig:
     loss: str | None = None  # policy_value | feasibility (None: the model's name)
     dataset_dir: str = "outputs/datasets/cube"
     subset: str | None = None  # all | labelled | feasible (None: the loss's: feasible / all)
+    # the policy target (loss policy_value): policy_plans, the next modes of the feasible checked plans below
+    # the state; policy, the normalised visit counts (SPEC, the paper's)
+    policy_target: str = "policy_plans"
     val_fraction: float = 0.2  # of the tasks (shards), held out whole
     batch_size: int = 128
     max_epochs: int = 300
@@ -84,6 +90,7 @@ class TrainJobConfig:
         one_of(self, "loss", LOSSES)
         if self.subset is not None:
             one_of(self, "subset", SUBSETS)
+        one_of(self, "policy_target", POLICY_FIELDS)
         require(
             0.0 < self.val_fraction < 1.0, "val_fraction", f"must be in (0, 1), got {self.val_fraction!r}"
         )
@@ -180,6 +187,7 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
         batch_size=job.batch_size,
         num_workers=job.num_workers,
         seed=seed,
+        policy_field=job.policy_target,
     )
     data.setup("fit")
     model = MODELS.build(job.model, path="job.model")
@@ -274,6 +282,8 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
         "train_tasks": data.train_tasks,
         "val_tasks": data.val_tasks,
         "subset": subset,
+        "policy_target": job.policy_target,
+        "encoding": data.encoding,
         "seed": seed,
         "epochs": epochs,
         "steps": steps,

@@ -37,6 +37,8 @@ def search_columns(result: Any) -> dict[str, Any]:
         "checks": result.n_checks,
         "iterations": result.n_iterations,
         "check_time_s": result.stats.get("check_time_s", float("nan")),
+        # the learned guide's encoding and network time, where the search has a model
+        **({"model_time_s": result.stats["model_time_s"]} if "model_time_s" in result.stats else {}),
     }
 
 

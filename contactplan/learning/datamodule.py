@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -14,7 +15,15 @@ from torch.utils.data import BatchSampler, DataLoader, RandomSampler, Sequential
 
 from contactplan.learning.shards import ShardDataset
 
-__all__ = ["FIELD_DTYPES", "SUBSETS", "CubeSearchDataModule", "TensorRows", "select_rows", "split_tasks"]
+__all__ = [
+    "FIELD_DTYPES",
+    "POLICY_FIELDS",
+    "SUBSETS",
+    "CubeSearchDataModule",
+    "TensorRows",
+    "select_rows",
+    "split_tasks",
+]
 
 #: The fields a model or a loss reads, and their torch dtypes (the other fields of a shard are left out).
 FIELD_DTYPES: dict[str, torch.dtype] = {
@@ -33,6 +42,9 @@ FIELD_DTYPES: dict[str, torch.dtype] = {
 #: ``all``: every row (the classifier; its loss ignores unlabelled rows); ``labelled``: feasible != -1;
 #: ``feasible``: feasible == 1 and at least one legal mode (the policy-value net: positive nodes only).
 SUBSETS = ("all", "labelled", "feasible")
+
+#: The dataset fields that can serve as the policy target (``CubeSearchDataModule(policy_field=...)``).
+POLICY_FIELDS = ("policy", "policy_plans")
 
 
 class TensorRows(torch.utils.data.Dataset):
@@ -81,12 +93,14 @@ def select_rows(arrays: dict[str, np.ndarray], subset: str) -> np.ndarray:
     raise ValueError(f"unknown subset {subset!r}; one of {', '.join(SUBSETS)}")
 
 
-def _tensors(dataset: ShardDataset, rows: np.ndarray) -> dict[str, Tensor]:
-    missing = [f for f in FIELD_DTYPES if f not in dataset.fields]
+def _tensors(dataset: ShardDataset, rows: np.ndarray, policy_field: str = "policy") -> dict[str, Tensor]:
+    """The :data:`FIELD_DTYPES` tensors of ``rows``; the batch key ``policy`` holds ``policy_field``."""
+    source = {f: policy_field if f == "policy" else f for f in FIELD_DTYPES}
+    missing = sorted({src for src in source.values() if src not in dataset.fields})
     if missing:
         raise ValueError(f"dataset {dataset.root} lacks the fields {missing} (has {sorted(dataset.fields)})")
     return {
-        f: torch.from_numpy(np.ascontiguousarray(dataset.arrays(f)[rows])).to(dtype)
+        f: torch.from_numpy(np.ascontiguousarray(dataset.arrays(source[f])[rows])).to(dtype)
         for f, dtype in FIELD_DTYPES.items()
     }
 
@@ -107,6 +121,8 @@ class CubeSearchDataModule(pl.LightningDataModule):
         num_workers: DataLoader workers (0: in the main process; the batches are slices of tensors).
         seed: the split's and the shuffling's seed.
         shards: the shard names to use (default: every shard of ``root``).
+        policy_field: the dataset field served as the batch's ``policy`` target: ``policy`` (the normalised
+            visit counts, SPEC) or ``policy_plans`` (the next modes of the feasible checked plans below).
     """
 
     def __init__(
@@ -119,6 +135,7 @@ class CubeSearchDataModule(pl.LightningDataModule):
         num_workers: int = 0,
         seed: int = 0,
         shards: Sequence[str] | None = None,
+        policy_field: str = "policy",
     ) -> None:
         super().__init__()
         if subset not in SUBSETS:
@@ -132,6 +149,10 @@ class CubeSearchDataModule(pl.LightningDataModule):
         self.num_workers = int(num_workers)
         self.seed = int(seed)
         self.shard_names = None if shards is None else list(shards)
+        if policy_field not in POLICY_FIELDS:
+            raise ValueError(f"unknown policy_field {policy_field!r}; one of {', '.join(POLICY_FIELDS)}")
+        self.policy_field = policy_field
+        self.encoding: dict[str, Any] | None = None
         self.train_tasks: list[str] = []
         self.val_tasks: list[str] = []
         self.train_set: TensorRows | None = None
@@ -155,8 +176,12 @@ class CubeSearchDataModule(pl.LightningDataModule):
                     f"dataset {self.root}: no {self.subset!r} rows in the {split} tasks "
                     f"({len(self.train_tasks)} train / {len(self.val_tasks)} val tasks)"
                 )
-        self.train_set = TensorRows(_tensors(dataset, train_rows))
-        self.val_set = TensorRows(_tensors(dataset, val_rows))
+        self.train_set = TensorRows(_tensors(dataset, train_rows, self.policy_field))
+        self.val_set = TensorRows(_tensors(dataset, val_rows, self.policy_field))
+        encodings = {json.dumps(e["meta"].get("encoding"), sort_keys=True) for e in dataset.shards}
+        if len(encodings) > 1:
+            raise ValueError(f"dataset {self.root}: shards of different encodings {sorted(encodings)}")
+        self.encoding = json.loads(encodings.pop())
 
     def _loader(self, rows: TensorRows, *, shuffle: bool) -> DataLoader:
         if shuffle:

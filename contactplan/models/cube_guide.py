@@ -15,7 +15,6 @@ torch is imported when a guide is built, never when this module is imported.
 
 from __future__ import annotations
 
-import math
 import time
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
@@ -24,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from contactplan.config import counts, positive, require
+from contactplan.config import ConfigError, counts, positive, require
 from contactplan.problems.cube.encoding import CubeEncoder, legal_mask, mode_index
 from contactplan.registry import MODELS
 
@@ -40,8 +39,9 @@ class CubeGuideConfig:
             ``<run_dir>/checkpoints/policy_value.pt``); required (null is refused when the config is built).
         feasibility_checkpoint: the feasibility classifier's checkpoint, or null: no gate.
         feasibility_threshold: P(feasible) below it gates the state (uniform prior, value 0), in (0, 1].
-        max_segments, goal_horizon: the :class:`CubeEncoder` the networks were trained with (the collection
-            writes them; the checkpoints of ``job=train`` do not record them).
+        max_segments, goal_horizon: the :class:`CubeEncoder` of the networks; null: the one recorded in the
+            policy-value checkpoint (``job=train`` records its dataset's); a value that differs from the
+            recorded one is refused.
         torch_threads: ``torch.set_num_threads`` when the guide is built (one evaluation is a batch of one:
             more threads do not help).
     """
@@ -50,12 +50,15 @@ class CubeGuideConfig:
     policy_value_checkpoint: str | None = None
     feasibility_checkpoint: str | None = None
     feasibility_threshold: float = 0.5
-    max_segments: int = 20
-    goal_horizon: int = 1
+    max_segments: int | None = None
+    goal_horizon: int | None = None
     torch_threads: int = 1
 
     def __post_init__(self) -> None:
-        counts(self, "max_segments", "goal_horizon", "torch_threads")
+        counts(self, "torch_threads")
+        for key in ("max_segments", "goal_horizon"):
+            if getattr(self, key) is not None:
+                counts(self, key)
         positive(self, "feasibility_threshold")
         t = self.feasibility_threshold
         require(t <= 1, "feasibility_threshold", f"must be in (0, 1], got {t!r}")
@@ -98,18 +101,32 @@ class CubeGuide:
             network time of all calls, s).
     """
 
-    def __init__(self, cfg: CubeGuideConfig, policy_value: Any, feasibility: Any = None) -> None:
+    def __init__(
+        self,
+        cfg: CubeGuideConfig,
+        policy_value: Any,
+        feasibility: Any = None,
+        *,
+        encoding: dict[str, int] | None = None,
+    ) -> None:
         self.cfg = cfg
         self.policy_value, self.feasibility = policy_value, feasibility
         self.threshold = float(cfg.feasibility_threshold)
-        self.encoder = _CachedEncoder(max_segments=cfg.max_segments, goal_horizon=cfg.goal_horizon)
-        self.stats = {"calls": 0, "gated": 0, "net_time_s": 0.0}
+        enc = {"max_segments": 20, "goal_horizon": 1, **(encoding or {})}
+        for key in enc:
+            if getattr(cfg, key) is not None:
+                enc[key] = getattr(cfg, key)
+        self.encoder = _CachedEncoder(max_segments=enc["max_segments"], goal_horizon=enc["goal_horizon"])
+        self.stats = {"calls": 0, "states": 0, "gated": 0, "net_time_s": 0.0}
 
-    def _batch(self, problem: Any, state: Hashable, actions: Sequence[Any]) -> dict[str, Any]:
+    def _batch(
+        self, problem: Any, states: Sequence[Hashable], actions: Sequence[Sequence[Any]]
+    ) -> dict[str, Any]:
         import torch
 
-        sample = self.encoder.encode_batch(problem, [state])
-        sample["legal"] = legal_mask(actions)[None, :]  # the children MCTS will make, in any case
+        sample = self.encoder.encode_batch(problem, list(states))
+        # the children MCTS will make, in any case
+        sample["legal"] = np.stack([legal_mask(a) for a in actions])
         dtypes = {"mode_ids": torch.long, "n_modes": torch.long, "legal": torch.bool}
         return {
             k: torch.from_numpy(np.ascontiguousarray(sample[k])).to(dtypes.get(k, torch.float32))
@@ -123,34 +140,49 @@ class CubeGuide:
         import torch
 
         with torch.inference_mode():
-            logit = self.feasibility(self._batch(problem, state, actions))["feasible_logit"]
+            logit = self.feasibility(self._batch(problem, [state], [actions]))["feasible_logit"]
         return float(torch.sigmoid(logit[0]))
 
     def predict(self, problem: Any, state: Hashable, actions: Sequence[Any]) -> tuple[list[float], float]:
         """Priors aligned with ``actions`` (summing to 1) and the value of ``state`` of ``problem`` (a
         CubeTask); uniform and 0 where the classifier gates the state."""
+        return self.predict_batch(problem, [state], [actions])[0]
+
+    def predict_batch(
+        self, problem: Any, states: Sequence[Hashable], actions: Sequence[Sequence[Any]]
+    ) -> list[tuple[list[float], float]]:
+        """:meth:`predict` of several states of one task in one network call per network."""
         import torch
 
         t0 = time.perf_counter()
         self.stats["calls"] += 1
-        actions = list(actions)
-        if not actions:
-            return [], 0.0
+        actions = [list(a) for a in actions]
+        out: list[tuple[list[float], float]] = [([], 0.0)] * len(states)
+        todo = [i for i, a in enumerate(actions) if a]
+        self.stats["states"] += len(todo)
         try:
-            batch = self._batch(problem, state, actions)
+            if not todo:
+                return out
+            batch = self._batch(problem, [states[i] for i in todo], [actions[i] for i in todo])
             with torch.inference_mode():
+                gated = torch.zeros(len(todo), dtype=torch.bool)
                 if self.feasibility is not None:
-                    logit = float(self.feasibility(batch)["feasible_logit"][0])
-                    if 1.0 / (1.0 + math.exp(-logit)) < self.threshold:
-                        self.stats["gated"] += 1
-                        return [1.0 / len(actions)] * len(actions), 0.0
-                out = self.policy_value(batch)
-            logits = out["policy_logits"][0].double()
-            idx = torch.as_tensor([mode_index(a) for a in actions])
-            priors = torch.softmax(logits[idx], dim=0)
-            if not torch.isfinite(priors).all():
-                return [1.0 / len(actions)] * len(actions), float(out["value"][0])
-            return priors.tolist(), float(out["value"][0])
+                    p = torch.sigmoid(self.feasibility(batch)["feasible_logit"].double())
+                    gated = p < self.threshold
+                    self.stats["gated"] += int(gated.sum())
+                net = self.policy_value(batch)
+            logits, values = net["policy_logits"].double(), net["value"].double()
+            for row, i in enumerate(todo):
+                n = len(actions[i])
+                if gated[row]:
+                    out[i] = ([1.0 / n] * n, 0.0)
+                    continue
+                idx = torch.as_tensor([mode_index(a) for a in actions[i]])
+                priors = torch.softmax(logits[row, idx], dim=0)
+                if not torch.isfinite(priors).all():
+                    priors = torch.full((n,), 1.0 / n, dtype=torch.float64)
+                out[i] = (priors.tolist(), float(values[row]))
+            return out
         finally:
             self.stats["net_time_s"] += time.perf_counter() - t0
 
@@ -164,20 +196,34 @@ def build(cfg: CubeGuideConfig | None = None, **params: Any) -> CubeGuide:
 
     cfg = configure(CubeGuideConfig, cfg, params)
     torch.set_num_threads(cfg.torch_threads)
-    policy_value = _load(cfg, "policy_value_checkpoint", ("policy_logits", "value"))
+    policy_value, encoding = _load(cfg, "policy_value_checkpoint", ("policy_logits", "value"))
     feasibility = None
     if cfg.feasibility_checkpoint is not None:
-        feasibility = _load(cfg, "feasibility_checkpoint", ("feasible_logit",))
-    return CubeGuide(cfg, policy_value, feasibility)
+        feasibility, other = _load(cfg, "feasibility_checkpoint", ("feasible_logit",))
+        if encoding and other and other != encoding:
+            raise ConfigError(
+                "feasibility_checkpoint",
+                f"was trained with the encoding {other}, the policy-value network with {encoding}",
+            )
+    return CubeGuide(cfg, policy_value, feasibility, encoding=encoding)
 
 
-def _load(cfg: CubeGuideConfig, key: str, outputs: tuple[str, ...]) -> Any:
-    """The network of checkpoint ``cfg.<key>``; a ConfigError naming ``key`` if it lacks ``outputs``."""
+def _load(cfg: CubeGuideConfig, key: str, outputs: tuple[str, ...]) -> tuple[Any, dict[str, int] | None]:
+    """The network of checkpoint ``cfg.<key>`` and the encoding it records; a ConfigError naming ``key`` if
+    it lacks ``outputs`` or records an encoding that ``cfg`` contradicts."""
     from contactplan.learning.checkpoint import load_checkpoint
 
     path = getattr(cfg, key)
-    net, _ = load_checkpoint(Path(path).expanduser())
+    net, meta = load_checkpoint(Path(path).expanduser())
     shapes = net.output_shapes(1) if hasattr(net, "output_shapes") else {}
     kind = type(net).__name__
     require(set(outputs) <= set(shapes), key, f"{path} holds a {kind}, which has no {', '.join(outputs)}")
-    return net
+    encoding = meta.get("encoding") if isinstance(meta, dict) else None
+    for field_name, value in (encoding or {}).items():
+        given = getattr(cfg, field_name, None)
+        require(
+            given is None or given == value,
+            field_name,
+            f"= {given} but {path} was trained with {field_name} = {value}",
+        )
+    return net, encoding

@@ -27,6 +27,9 @@ class Node:
     value_max: float = -math.inf  # max backup: a leaf's rollout value, else the max over visited children
     children: dict[Hashable, Node] | None = None  # None until expanded
     exhausted: bool = False  # every complete plan below has been checked (or it is a dead end)
+    # the model's (priors aligned with problem.actions(state), value) of this state, predicted in one batch
+    # with its siblings when its parent was expanded (None without a model, or not predicted yet)
+    guide: tuple[list[float], float] | None = None
 
     @property
     def q(self) -> float:
@@ -52,6 +55,9 @@ class MCTSConfig:
     rollout_depth: int | None = None  # null: roll out to a complete plan; k: k random actions, shaped reward
     unvisited: str = "random"  # random | greedy (the highest shaped reward first)
     backup: str = "mean"  # mean (eq. 1) | max: a child scores the max over its children, recursively
+    # uniform: rollout actions drawn uniformly from the legal ones; model: drawn from the model's priors
+    # (falls back to uniform without a model)
+    rollout_policy: str = "uniform"
     # False: go on after the first feasible plan until a limit (collection of search data, Appendix B:
     # MCTS^U checks 200 candidate sequences); the result is then the best feasible plan found
     stop_at_first: bool = True
@@ -63,6 +69,7 @@ class MCTSConfig:
         one_of(self, "selection", ("ucb", "puct"))
         one_of(self, "unvisited", ("random", "greedy"))
         one_of(self, "backup", ("mean", "max"))
+        one_of(self, "rollout_policy", ("uniform", "model"))
         at_least(self, 0, "exploration")
         depth = self.rollout_depth
         require(depth is None or depth >= 0, "rollout_depth", f"must be >= 0 or null, got {depth!r}")
@@ -83,6 +90,13 @@ class MCTS:
     at the time limit, or when every plan has been checked; ``SearchResult.stopped_by`` says which
     ("found", "budget", "max_iterations", "time_limit", "exhausted").
 
+    With a model, expanding a node predicts all its children in one batched call
+    (``model.predict_batch(problem, states, actions)`` where the model has it), so that each child's
+    priors and value are ready when it is expanded in turn; the leaf value of the simulated child is the
+    max of its network value and its rollout (SPEC). ``rollout_policy: model`` draws the rollout's actions
+    from the model's priors instead of uniformly (predictions cached per state within a search).
+    ``stats["model_time_s"]`` is the time spent in the model (its ``stats["net_time_s"]``, where it has it).
+
     ``backup: mean`` scores a child by the mean of the values backed up through it (eq. 1);
     ``backup: max`` by the max over its visited children, recursively (a leaf: its rollout value), so
     that a checked plan that failed lowers its prefixes. On wide trees (the stepping stones, about 170
@@ -98,6 +112,7 @@ class MCTS:
         self.time_limit_s = float(cfg.time_limit_s)
         self.selection, self.exploration = cfg.selection, float(cfg.exploration)
         self.rollout_depth, self.unvisited, self.backup = cfg.rollout_depth, cfg.unvisited, cfg.backup
+        self.rollout_policy = cfg.rollout_policy
         self.stop_at_first, self.keep_trace = cfg.stop_at_first, cfg.keep_trace
         self.model = model
 
@@ -107,6 +122,8 @@ class MCTS:
         stats = {"check_time_s": 0.0, "cache_hits": 0.0, "nodes": 1.0, "dead_ends": 0.0}
         n_checks = 0  # evaluations that ran the solver (the budget unit)
         root = Node(problem.root())
+        self._rollout_cache: dict[Hashable, tuple[list[Any], list[float]]] = {}
+        model_t0 = self._model_time()
         best: tuple[float, Hashable | None] = (-math.inf, None)
         found: Hashable | None = None
         it = 0
@@ -150,9 +167,15 @@ class MCTS:
                     value = self._rollout(child, problem, solver, rng, check)
                     if problem.is_terminal(child.state):
                         child.exhausted = True
+                    if child.guide is not None:
+                        value = max(value, float(child.guide[1]))
+                    elif self.model is not None:
+                        value = max(value, leaf_value)
                     node = child
-                    value = max(value, leaf_value) if self.model is not None else value
             self._backup(node, value)
+
+        if isinstance(getattr(self.model, "stats", None), dict):
+            stats["model_time_s"] = self._model_time() - model_t0
 
         status = "found" if found is not None else "no_plan"
         state = found if found is not None else best[1]
@@ -212,13 +235,17 @@ class MCTS:
         return live[int(np.argmax(scores))]
 
     def _expand(self, node: Node, problem: SearchProblem) -> float:
-        """Add the children of ``node`` (once); return the model's value of the node (0 without a model)."""
+        """Add the children of ``node`` (once); return the model's value of the node (0 without a model).
+
+        With a model, the children are predicted in one batch (their priors and values kept on them)."""
         if node.children is not None:
             return 0.0
         actions = list(problem.actions(node.state))
         priors, value = None, 0.0
         if self.model is not None and actions:
-            priors, value = self.model.predict(problem, node.state, actions)
+            if node.guide is None:
+                (node.guide,) = self._predict(problem, [node.state], [actions])
+            priors, value = node.guide
         node.children = {
             a: Node(
                 problem.step(node.state, a),
@@ -227,7 +254,33 @@ class MCTS:
             )
             for i, a in enumerate(actions)
         }
+        if self.model is not None:
+            kids = [c for c in node.children.values() if not problem.is_terminal(c.state)]
+            kid_actions = [list(problem.actions(c.state)) for c in kids]
+            guides = self._predict(problem, [c.state for c in kids], kid_actions)
+            for kid, guide in zip(kids, guides, strict=True):
+                kid.guide = guide
         return float(value)
+
+    def _predict(
+        self, problem: SearchProblem, states: list[Hashable], actions: list[list[Any]]
+    ) -> list[tuple[list[float], float]]:
+        """The model's (priors, value) of each state (a state with no action: no priors, value 0)."""
+        todo = [i for i, a in enumerate(actions) if a]
+        out: list[tuple[list[float], float]] = [([], 0.0)] * len(states)
+        if not todo:
+            return out
+        if hasattr(self.model, "predict_batch"):
+            preds = self.model.predict_batch(problem, [states[i] for i in todo], [actions[i] for i in todo])
+        else:
+            preds = [self.model.predict(problem, states[i], actions[i]) for i in todo]
+        for i, (priors, value) in zip(todo, preds, strict=True):
+            out[i] = (list(priors), float(value))
+        return out
+
+    def _model_time(self) -> float:
+        stats = getattr(self.model, "stats", None)
+        return float(stats.get("net_time_s", 0.0)) if isinstance(stats, dict) else 0.0
 
     def _first_visit(self, node: Node, problem: SearchProblem, rng: np.random.Generator) -> Node:
         """The child to simulate from: an unvisited one (random or greedy), else the best by selection."""
@@ -243,15 +296,37 @@ class MCTS:
         self, node: Node, problem: SearchProblem, solver: Any, rng: np.random.Generator, check
     ) -> float:
         state, depth = node.state, 0
+        guided = self.rollout_policy == "model" and self.model is not None
         while not problem.is_terminal(state) and (self.rollout_depth is None or depth < self.rollout_depth):
-            actions = problem.actions(state)
+            if guided:
+                actions, priors = self._rollout_priors(problem, state, node if depth == 0 else None)
+            else:
+                actions, priors = problem.actions(state), None
             if not actions:
                 return 0.0
-            state = problem.step(state, actions[int(rng.integers(len(actions)))])
+            pick = rng.choice(len(actions), p=priors) if priors is not None else rng.integers(len(actions))
+            state = problem.step(state, actions[int(pick)])
             depth += 1
         if problem.is_terminal(state):
             return check(state)
         return float(problem.shaped_reward(state))
+
+    def _rollout_priors(
+        self, problem: SearchProblem, state: Hashable, node: Node | None
+    ) -> tuple[list[Any], np.ndarray | None]:
+        """The legal actions of ``state`` and the model's priors over them (normalised), cached per state;
+        a node's own prediction is reused."""
+        hit = self._rollout_cache.get(state)
+        if hit is None:
+            actions = list(problem.actions(state))
+            if node is not None and node.guide is not None:
+                priors = node.guide[0]
+            else:
+                ((priors, _),) = self._predict(problem, [state], [actions])
+            p = np.asarray(priors, dtype=float)
+            p = p / p.sum() if actions and p.size == len(actions) and p.sum() > 0 else None
+            hit = self._rollout_cache[state] = (actions, p)
+        return hit
 
     def _backup(self, node: Node | None, value: float) -> None:
         while node is not None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 from conftest import run_contactplan
 
@@ -34,6 +35,15 @@ def test_collect_writes_a_shard_per_task_and_a_rerun_resumes(tmp_path: Path):
     assert sample["policy"].shape == (31,) and abs(float(sample["policy"].sum()) - 1.0) < 1e-5
     assert not sample["policy"][~sample["legal"]].any()  # visits only on legal modes
     assert set(dataset.arrays("feasible").tolist()) <= {-1, 0, 1}
+    # the plan target: the next modes of the feasible checked plans, where some plan below was feasible
+    feasible, plans = dataset.arrays("feasible"), dataset.arrays("policy_plans")
+    legal = dataset.arrays("legal")
+    np.testing.assert_allclose(plans[feasible == 1].sum(1), 1.0, atol=1e-5)
+    assert not plans[feasible != 1].any() and not plans[~legal].any()
+    checked, below = dataset.arrays("checked"), dataset.arrays("feasible_below")
+    assert ((checked > 0) == (feasible >= 0)).all() and ((below > 0) == (feasible == 1)).all()
+    root = int(np.flatnonzero(dataset.arrays("n_modes") == 0)[0])  # the root's prefix is in every check
+    assert checked[root] == len(ShardDataset(data / "checks", shards=[dataset.locate(root)[0] + "_checks"]))
     checks = ShardDataset(data / "checks", shards=["S_t00000_checks"])
     assert 1 <= len(checks) <= 8
     # a second run into another run directory finds every shard and adds nothing

@@ -128,12 +128,37 @@ class _Fake:
 TARGET = (0, 1, 1, 0, 1, 0, 0, 1)
 
 
-def _search(model, budget=255, seed=0):
+def _search(model, budget=255, seed=0, **params):
     problem = ToyBits(n=len(TARGET), target=TARGET)
-    result = MCTS(budget=budget, selection="puct", exploration=0.5, model=model).search(
+    result = MCTS(budget=budget, selection="puct", exploration=0.5, model=model, **params).search(
         problem, None, rng=np.random.default_rng(seed)
     )
     return result, problem
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_rollouts_drawn_from_a_confident_prior_check_the_target_first(seed):
+    result, problem = _search(_Fake(TARGET), seed=seed, rollout_policy="model")
+    assert result.status == "found" and problem.checks == [TARGET]  # the first rollout is the plan
+    uniform, _ = _search(_Fake(TARGET), seed=seed)  # uniform rollouts: the tree has to walk down
+    assert uniform.n_checks > 1
+
+
+def test_children_are_predicted_in_one_batch_per_expansion():
+    class Batched(_Fake):
+        def __init__(self, target):
+            super().__init__(target)
+            self.batches: list[int] = []
+
+        def predict_batch(self, problem, states, actions):
+            self.batches.append(len(states))
+            return [self.predict(problem, s, a) for s, a in zip(states, actions, strict=True)]
+
+    model = Batched(TARGET)
+    result, _ = _search(model, seed=0)
+    assert result.status == "found"
+    assert model.batches[0] == 1  # the root alone, then its two children together, and so on
+    assert set(model.batches[1:]) == {2} and "model_time_s" not in result.stats  # a model without stats
 
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
