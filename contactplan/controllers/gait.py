@@ -343,6 +343,26 @@ class JumpGait:
         acc[..., 2] = (z_to - z_from) * 4 * ddq
         return pos, vel, acc
 
+    def foot_trajectory(self, footholds, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`foot_targets` at many times at once: pos (N, 4, 3) m, vel (N, 4, 3) m/s, acc (N, 4, 3)
+        m/s², contact (N, 4) bool, for times t (N,) s. A controller reads its references from these arrays
+        instead of evaluating the gait at every step."""
+        footholds = self._check_footholds(footholds)
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        S = footholds.shape[0]
+        s, in_stance, since = self._schedule(t, S)
+        pos = footholds[s].copy()
+        vel = np.zeros_like(pos)
+        acc = np.zeros_like(pos)
+        fl = ~in_stance
+        if np.any(fl):
+            Tf = self.flight_time
+            ph = np.clip(since[fl] / Tf, 0.0, _BELOW_ONE)
+            p, v, a = self.swing_foot(footholds[s[fl]], footholds[s[fl] + 1], ph[:, None])
+            pos[fl], vel[fl], acc[fl] = p, v / Tf, a / (Tf * Tf)
+        contact = np.repeat(in_stance[:, None], 4, axis=1)
+        return pos, vel, acc, contact
+
     def foot_targets(self, footholds, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Desired foot contact points at time t: pos (4, 3) m, vel (4, 3) m/s, acc (4, 3) m/s², contact (4,).
 

@@ -35,7 +35,8 @@ class ExecutionResult:
         stances_reached: number of leading stances of the plan the robot stood on.
         peak_torque: largest |τ| commanded, N·m (after the robot's limit is applied).
         time_s: wall time of the run.
-        stats: time split (sim_s, mpc_s, wbc_s), replans, share of converged MPC solves, ADMM iterations.
+        stats: time split (sim_s, mpc_s, wbc_s), replans, share of converged MPC solves, ADMM iterations,
+            the simulated time (simulated_s) and the real-time factor (simulated / wall time).
         frames: RGB frames (H, W, 3) uint8 from the simulator's offscreen renderer, when asked for.
     """
 
@@ -196,6 +197,14 @@ class JumpMPCExecutor:
         stones_now: list[int | None] = [None] * 4
         step = 0
         was_contact, touchdown_t, touchdown_quat = True, -np.inf, np.array([0.0, 0.0, 0.0, 1.0])
+        # Everything that depends on time only is computed once for the run (the feet's references), or
+        # once per replan for the steps until the next one (the CoM motion of the planned forces).
+        times = dt * np.arange(n_steps)
+        feet_all, feet_vel_all, feet_acc_all, contact_all = gait.foot_trajectory(footholds, times)
+        lead_contact = contact_all[:, 0].tolist()
+        feet_measured = getattr(self.controller, "feet_measured", None) is not None
+        limit = robot.torque_limit
+        block0 = 0
         for step in range(n_steps):
             t = step * dt
             q, v = sim.state()
@@ -212,8 +221,8 @@ class JumpMPCExecutor:
                 x0 = np.concatenate([c_plan, v_meas, np.asarray(hg.angular) / mass])
                 problem = gait.centroidal_problem(footholds, t0=t, x0=x0, mass=mass)
                 if self.half_knot_lead:
-                    times = t + gait.knot_dt * np.arange(problem.x_ref.shape[0]) + 0.5 * gait.knot_dt
-                    problem.x_ref[:, :3] = gait.com_reference(footholds, times)[0]
+                    times_k = t + gait.knot_dt * np.arange(problem.x_ref.shape[0]) + 0.5 * gait.knot_dt
+                    problem.x_ref[:, :3] = gait.com_reference(footholds, times_k)[0]
                 warm = None
                 if plan is not None:
                     n = round(self.replan_steps * dt / gait.knot_dt)
@@ -232,46 +241,60 @@ class JumpMPCExecutor:
                 converged += bool(plan.converged)
                 iters.append(int(plan.iterations))
                 t_mpc += time.perf_counter() - t0
+                t0 = time.perf_counter()
+                # The references of the steps until the next replan.
+                block = slice(step, min(step + self.replan_steps, n_steps))
+                com_b, vcom_b, acom_b, forces_b = traj.sample(times[block] - plan_t0)
+                feet_b = feet_all[block].copy()
+                feet_vel_b, feet_acc_b = feet_vel_all[block].copy(), feet_acc_all[block].copy()
+                # In flight the CoM rises g·t_f²/8 (11 cm for 0.3 s) above lift-off: a swing curve fixed in
+                # the world would ask the legs to stretch beyond their reach. Swing feet stay within
+                # leg_drop below the CoM, and come down to the stone as the CoM does before touch-down.
+                low = (com_b[:, 2] - self.leg_drop)[:, None]
+                lifted = ~contact_all[block] & (feet_b[..., 2] < low)
+                feet_b[..., 2] = np.where(lifted, low, feet_b[..., 2])
+                feet_vel_b[..., 2] = np.where(lifted, vcom_b[:, 2:3], feet_vel_b[..., 2])
+                feet_acc_b[..., 2] = np.where(lifted, 0.0, feet_acc_b[..., 2])
+                if not self.acceleration_feedforward:
+                    acom_b = [None] * len(com_b)
+                block0 = step
+                t_wbc += time.perf_counter() - t0
             t0 = time.perf_counter()
-            com, vcom, acom, forces = traj(t - plan_t0)
-            feet, feet_vel, feet_acc, contact = gait.foot_targets(footholds, t)
-            # In flight the CoM rises g·t_f²/8 (11 cm for 0.3 s) above lift-off: a swing curve fixed in the
-            # world would ask the legs to stretch beyond their reach. Swing feet stay within leg_drop below
-            # the CoM, and come down to the stone as the CoM does before touch-down.
-            low = com[2] - self.leg_drop
-            lifted = ~contact & (feet[:, 2] < low)
-            feet[lifted, 2] = low
-            feet_vel[lifted, 2] = vcom[2]
-            feet_acc[lifted, 2] = 0.0
+            i = step - block0
+            contact = contact_all[step]
             pose = None
             if self.landing_blend > 0:
-                if contact[0] and not was_contact:
+                lead = lead_contact[step]
+                if lead and not was_contact:
                     touchdown_quat, touchdown_t = q[3:7].copy(), t
-                was_contact = bool(contact[0])
+                was_contact = lead
                 w = (t - touchdown_t) / self.landing_blend
-                if contact[0] and w < 1.0:
+                if lead and w < 1.0:
                     # Bring the base from its touch-down orientation to level over landing_blend s.
                     pose = np.zeros(7)
                     pose[3:] = _slerp_level(touchdown_quat, w)
             tau = self.controller.torques(
                 q,
                 v,
-                com=com,
+                com=com_b[i],
                 base_pose=pose,
-                com_velocity=vcom,
-                com_acceleration=acom if self.acceleration_feedforward else None,
-                feet=feet,
-                feet_velocity=feet_vel,
-                feet_acceleration=feet_acc,
+                com_velocity=vcom_b[i],
+                com_acceleration=acom_b[i],
+                feet=feet_b[i],
+                feet_velocity=feet_vel_b[i],
+                feet_acceleration=feet_acc_b[i],
                 contact=contact,
-                forces=forces,
+                forces=forces_b[i],
             )
             t_wbc += time.perf_counter() - t0
             if not np.all(np.isfinite(tau)):
                 reason, detail = "controller", f"non-finite torques at t = {t:.3f} s"
                 break
-            tau = np.clip(tau, -robot.torque_limit, robot.torque_limit)
-            peak = max(peak, float(np.max(np.abs(tau))))
+            top = float(np.abs(tau).max())
+            if top > limit:
+                tau = np.clip(tau, -limit, limit)
+                top = limit
+            peak = max(peak, top)
             t0 = time.perf_counter()
             sim.step(tau)
             t_sim += time.perf_counter() - t0
@@ -290,8 +313,9 @@ class JumpMPCExecutor:
                 on = "the floor" if strike.stone is None else f"stone {strike.stone}"
                 detail = f"{strike.link} touched {on} at t = {t:.3f} s"
                 break
-            feet_now = self._feet(q, data)
-            if np.any(feet_now[:, 2] < low_z):
+            # The controller computed the feet at this q (the same kinematics as robot.foot_positions).
+            feet_now = self.controller.feet_measured if feet_measured else self._feet(q, data)
+            if feet_now[:, 2].min() < low_z:
                 foot = int(np.argmin(feet_now[:, 2]))
                 reason = "foot below stones"
                 detail = (
@@ -339,6 +363,9 @@ class JumpMPCExecutor:
                 "mpc_converged_fraction": converged / max(solves, 1),
                 "admm_iterations_median": float(np.median(iters)) if iters else 0.0,
                 "real_time_factor": (step + 1) * dt / wall,
+                # Simulated seconds of this rollout: the problem adds the stats of every check into the
+                # task's timing (checker_simulated_s), from which a job's physics real-time factor follows.
+                "simulated_s": (step + 1) * dt,
             },
             frames=frames,
             detail=detail,
@@ -432,6 +459,14 @@ class _ForceTrajectory:
         pos[0] = com
         pos[1:] = com + np.cumsum(knot_dt * vel[:-1] + 0.5 * knot_dt * knot_dt * acc, axis=0)
         self.vel, self.pos = vel, pos
+
+    def sample(self, tau: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`__call__` at times ``tau`` (N,) s at once: (N, 3), (N, 3), (N, 3), (N, 4, 3)."""
+        k = np.minimum((np.asarray(tau) / self.dt + 1e-9).astype(int), self.acc.shape[0] - 1)
+        s = (tau - k * self.dt)[:, None]
+        a = self.acc[k]
+        vel = self.vel[k] + s * a
+        return self.pos[k] + s * self.vel[k] + 0.5 * s * s * a, vel, a, self.forces[k]
 
     def __call__(self, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """CoM (3,) m, velocity (3,) m/s, acceleration (3,) m/s², forces (4, 3) N, ``tau`` s after the start.

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from math import sqrt
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -29,6 +30,77 @@ def _quat_matrix(quat: np.ndarray) -> np.ndarray:
             [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
             [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
         ]
+    )
+
+
+_IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def _rotation(x: float, y: float, z: float, w: float) -> tuple[float, ...]:
+    """Row-major 9-tuple rotation of the quaternion (x, y, z, w), normalised here."""
+    n = 1.0 / sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x * n, y * n, z * n, w * n
+    return (
+        1 - 2 * (y * y + z * z),
+        2 * (x * y - z * w),
+        2 * (x * z + y * w),
+        2 * (x * y + z * w),
+        1 - 2 * (x * x + z * z),
+        2 * (y * z - x * w),
+        2 * (x * z - y * w),
+        2 * (y * z + x * w),
+        1 - 2 * (x * x + y * y),
+    )
+
+
+def _r(R: tuple, x: float, y: float, z: float, row: int) -> float:
+    """Row ``row`` of R (x, y, z)."""
+    i = 3 * row
+    return R[i] * x + R[i + 1] * y + R[i + 2] * z
+
+
+def _rt(R: tuple, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """R^T (x, y, z) for a row-major 9-tuple R."""
+    return (
+        R[0] * x + R[3] * y + R[6] * z,
+        R[1] * x + R[4] * y + R[7] * z,
+        R[2] * x + R[5] * y + R[8] * z,
+    )
+
+
+def _mv(M: tuple, x: float, y: float, z: float) -> tuple[float, float, float]:
+    """M (x, y, z) for a row-major 3 x 3 M (any sequence of 9 floats)."""
+    return (
+        M[0] * x + M[1] * y + M[2] * z,
+        M[3] * x + M[4] * y + M[5] * z,
+        M[6] * x + M[7] * y + M[8] * z,
+    )
+
+
+def _damped_pinv(leg: tuple, lam: float) -> tuple[float, ...]:
+    """(J^T J + lam I)^-1 J^T of the 3 x 3 Jacobian in ``leg[3:12]`` (row-major), as a row-major 9-tuple."""
+    j0, j1, j2, j3, j4, j5, j6, j7, j8 = leg[3:12]
+    a = j0 * j0 + j3 * j3 + j6 * j6 + lam  # M = J^T J + lam I, symmetric
+    b = j0 * j1 + j3 * j4 + j6 * j7
+    c = j0 * j2 + j3 * j5 + j6 * j8
+    d = j1 * j1 + j4 * j4 + j7 * j7 + lam
+    e = j1 * j2 + j4 * j5 + j7 * j8
+    f = j2 * j2 + j5 * j5 + j8 * j8 + lam
+    A, B, C = d * f - e * e, c * e - b * f, b * e - c * d  # cofactors
+    D, E, F = a * f - c * c, b * c - a * e, a * d - b * b
+    inv = 1.0 / (a * A + b * B + c * C)
+    A, B, C, D, E, F = A * inv, B * inv, C * inv, D * inv, E * inv, F * inv
+    # M^-1 = [[A, B, C], [B, D, E], [C, E, F]]; times J^T (rows of J^T are the columns of J)
+    return (
+        A * j0 + B * j1 + C * j2,
+        A * j3 + B * j4 + C * j5,
+        A * j6 + B * j7 + C * j8,
+        B * j0 + D * j1 + E * j2,
+        B * j3 + D * j4 + E * j5,
+        B * j6 + D * j7 + E * j8,
+        C * j0 + E * j1 + F * j2,
+        C * j3 + E * j4 + F * j5,
+        C * j6 + E * j7 + F * j8,
     )
 
 
@@ -111,6 +183,7 @@ class WholeBodyController:
         saturated_steps: number of calls since ``reset`` in which a torque was clipped.
         last_ik_error: (4,) foot IK errors (m) of the last call.
         q_des, v_des: (19,) and (18,) target configuration and velocity of the last call.
+        feet_measured: (4, 3) foot contact points (world, m) at the configuration q of the last call.
     """
 
     def __init__(self, cfg: WholeBodyConfig | None = None, *, robot: Solo12, **params: Any) -> None:
@@ -124,9 +197,6 @@ class WholeBodyController:
         self._pin = pin
         self._model = robot.model
         self._data = robot.new_data()  # measured state
-        self._data_des = robot.new_data()  # target state
-        self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        self._frames = robot.foot_frame_ids
         self._damping = _JAC_DAMPING * np.eye(3)[None]
         self.reset()
 
@@ -142,11 +212,7 @@ class WholeBodyController:
             self.robot.set_ik_start(q[7:])
         self.q_des = self.robot.q_standing.copy()
         self.v_des = np.zeros(18)
-
-    def _foot_jacobians(self, data: object) -> np.ndarray:
-        """(4, 3, 18) world-aligned foot Jacobians from ``data`` after computeJointJacobians."""
-        pin = self._pin
-        return np.array([pin.getFrameJacobian(self._model, data, fid, self._lwa)[:3] for fid in self._frames])
+        self.feet_measured = np.full((4, 3), np.nan)
 
     def torques(
         self,
@@ -208,81 +274,111 @@ class WholeBodyController:
             else _shaped("base_angular_velocity", base_angular_velocity, (3,))
         )
 
-        # Measured state: forward kinematics and foot Jacobians, then the CoM from those kinematics.
-        data = self._data
-        pin.computeJointJacobians(model, data, q)
-        jac = self._foot_jacobians(data)  # (4, 3, 18) at the measured configuration
-
-        # Desired base pose: given, or placed so that the CoM (current posture) lands on ``com``.
+        # Scalar code from here on: per leg everything is a 3-vector or a 3 x 3 matrix, on which plain
+        # floats are several times faster than NumPy calls. Rotations are row-major 9-tuples.
+        legs, r_foot, damping = robot.legs, robot.foot_radius, _JAC_DAMPING
+        ql, vl = q.tolist(), v.tolist()
+        px, py, pz = ql[0], ql[1], ql[2]
+        R = _rotation(ql[3], ql[4], ql[5], ql[6])
         if base_pose is not None:
             pose = _shaped("base_pose", base_pose, (7,))
             quat = pose[3:] / np.linalg.norm(pose[3:])
-            rot_des = _quat_matrix(quat)
+            Rd = _rotation(*quat.tolist())
         else:
-            quat, rot_des = _LEVEL, _EYE3
+            quat, Rd = _LEVEL, _IDENTITY
         if com is not None:
-            com_world = pin.centerOfMass(model, data, pin.KinematicLevel.POSITION, False)
-            com_local = data.oMi[1].rotation.T @ (com_world - q[:3])
-            position = _shaped("com", com, (3,)) - rot_des @ com_local
+            # The base placed so that the CoM, with the current posture, lands on ``com``.
+            cw = pin.centerOfMass(model, self._data, q, False)
+            dx, dy, dz = float(cw[0]) - px, float(cw[1]) - py, float(cw[2]) - pz
+            lx, ly, lz = _rt(R, dx, dy, dz)
+            cx, cy, cz = _shaped("com", com, (3,)).tolist()
+            bx, by, bz = cx - _r(Rd, lx, ly, lz, 0), cy - _r(Rd, lx, ly, lz, 1), cz - _r(Rd, lx, ly, lz, 2)
         else:
-            position = pose[:3]
+            bx, by, bz = (float(x) for x in pose[:3])
+        vx_b, vy_b, vz_b = _rt(Rd, *lin_vel.tolist())  # desired base velocities, base frame
+        wx, wy, wz = _rt(Rd, *ang_vel.tolist())
+        ax_b, ay_b, az_b = _rt(Rd, *lin_acc.tolist())
+        mvx, mvy, mvz, mwx, mwy, mwz = vl[0:6]  # measured, base frame
+        target, target_vel, target_acc = feet.tolist(), feet_vel.tolist(), feet_acc.tolist()
+        force = forces.tolist()
+        stance_l = stance.tolist()
+        feedforward, world_swing = self.feedforward, self.swing_world
+        joints_des, qd_des, qdd_des, tau_pd = [0.0] * 12, [0.0] * 12, [0.0] * 12, [0.0] * 12
+        errors, measured = [0.0] * 4, [0.0] * 12
+        for k in range(4):
+            i = 3 * k
+            q1, q2, q3 = ql[7 + i], ql[8 + i], ql[9 + i]
+            mf = legs.leg_forward(k, q1, q2, q3)  # measured foot centre and Jacobian, base frame
+            measured[i] = px + _r(R, mf[0], mf[1], mf[2], 0)
+            measured[i + 1] = py + _r(R, mf[0], mf[1], mf[2], 1)
+            measured[i + 2] = pz + _r(R, mf[0], mf[1], mf[2], 2) - r_foot
+            tx, ty, tz = target[k]
+            tz += r_foot
+            from_desired = stance_l[k] or not world_swing
+            if from_desired:
+                lx, ly, lz = _rt(Rd, tx - bx, ty - by, tz - bz)
+            else:
+                # A swing foot follows its world target from the measured base pose (in flight the base
+                # cannot be brought to the desired one): the same leg posture, seen from the desired base.
+                lx, ly, lz = _rt(R, tx - px, ty - py, tz - pz)
+            a1, a2, a3 = legs.leg_inverse(k, lx, ly, lz)
+            df = legs.leg_forward(k, a1, a2, a3)  # at the target
+            fx, fy, fz = df[0], df[1], df[2]
+            errors[k] = sqrt((fx - lx) ** 2 + (fy - ly) ** 2 + (fz - lz) ** 2)
+            joints_des[i], joints_des[i + 1], joints_des[i + 2] = a1, a2, a3
+            # Joint velocities: J qdot = R^T xdot_foot - v_base - w x r, in damped least squares; swing
+            # legs (swing_world) from the measured base motion and Jacobian.
+            tvx, tvy, tvz = target_vel[k]
+            if from_desired:
+                J = df
+                ex, ey, ez = _rt(Rd, tvx, tvy, tvz)
+                ex -= vx_b + wy * fz - wz * fy
+                ey -= vy_b + wz * fx - wx * fz
+                ez -= vz_b + wx * fy - wy * fx
+            else:
+                J = mf
+                ex, ey, ez = _rt(R, tvx, tvy, tvz)
+                ex -= mvx + mwy * mf[2] - mwz * mf[1]
+                ey -= mvy + mwz * mf[0] - mwx * mf[2]
+                ez -= mvz + mwx * mf[1] - mwy * mf[0]
+            P = _damped_pinv(J, damping)
+            u1, u2, u3 = _mv(P, ex, ey, ez)
+            qd_des[i], qd_des[i + 1], qd_des[i + 2] = u1, u2, u3
+            if feedforward:
+                # Foot acceleration at zero joint acceleration (pinocchio's classical acceleration at the
+                # target with a = (a_lin, 0)): a_lin + w x v + w x (w x r) + 2 w x (J qdot) + Jdot qdot.
+                gx, gy, gz = legs.leg_drift(k, a1, a2, a3, u1, u2, u3)
+                rx, ry, rz = _mv(df[3:], u1, u2, u3)
+                cx_, cy_, cz_ = wy * fz - wz * fy, wz * fx - wx * fz, wx * fy - wy * fx  # w x r
+                hx, hy, hz = cx_ + 2.0 * rx, cy_ + 2.0 * ry, cz_ + 2.0 * rz
+                gx += wy * vz_b - wz * vy_b + wy * hz - wz * hy
+                gy += wz * vx_b - wx * vz_b + wz * hx - wx * hz
+                gz += wx * vy_b - wy * vx_b + wx * hy - wy * hx
+                tax, tay, taz = target_acc[k]
+                ex, ey, ez = _rt(Rd, tax, tay, taz)
+                ex, ey, ez = ex - ax_b - gx, ey - ay_b - gy, ez - az_b - gz
+                if not from_desired:  # (as the world-frame solve with the measured Jacobian did)
+                    ex, ey, ez = _rt(R, _r(Rd, ex, ey, ez, 0), _r(Rd, ex, ey, ez, 1), _r(Rd, ex, ey, ez, 2))
+                qdd_des[i], qdd_des[i + 1], qdd_des[i + 2] = _mv(P, ex, ey, ez)
+                if stance_l[k]:
+                    # The planned contact force through the measured Jacobian: tau = J^T R^T f.
+                    flx, fly, flz = _rt(R, *force[k])
+                    tau_pd[i] -= mf[3] * flx + mf[6] * fly + mf[9] * flz
+                    tau_pd[i + 1] -= mf[4] * flx + mf[7] * fly + mf[10] * flz
+                    tau_pd[i + 2] -= mf[5] * flx + mf[8] * fly + mf[11] * flz
+            kp, kd = (self.kp_stance, self.kd_stance) if stance_l[k] else (self.kp_swing, self.kd_swing)
+            for j in range(i, i + 3):
+                tau_pd[j] += kp * (joints_des[j] - ql[7 + j]) + kd * (qd_des[j] - vl[6 + j])
 
-        # Joint targets by IK; robot.data then holds the Jacobians at the target configuration.
-        q_des = self.q_des
-        q_des[:3], q_des[3:7] = position, quat
-        feet_ik = feet
-        swing = ~stance
-        if self.swing_world and swing.any():
-            # A swing foot follows its world target from the measured base pose (in flight the base cannot
-            # be brought to the desired one): the same leg posture, seen from the desired base.
-            rot = data.oMi[1].rotation
-            lift = robot.foot_radius * _EZ
-            feet_ik = feet.copy()
-            feet_ik[swing] = position + ((feet[swing] + lift - q[:3]) @ rot) @ rot_des.T - lift
-        q_des[7:] = robot.inverse_kinematics(q_des[:7], feet_ik)
-        self.last_ik_error = robot.last_ik_error
-        jac_des = self._foot_jacobians(robot.data)
-        # Joint velocities and accelerations per leg: J_leg qdot_leg = xdot_foot - J_base v_base, solved
-        # in the damped least-squares sense (one inverse for both).
-        v_des = self.v_des
-        v_des[:3], v_des[3:6] = rot_des.T @ lin_vel, rot_des.T @ ang_vel
-        legs = np.array([jac_des[k, :, 6 + 3 * k : 9 + 3 * k] for k in range(4)])  # (4, 3, 3)
-        legs_t = np.swapaxes(legs, 1, 2)
-        pinv = np.linalg.inv(legs_t @ legs + self._damping) @ legs_t  # (4, 3, 3)
-        rhs = feet_vel - jac_des[:, :, :6] @ v_des[:6]
-        if self.swing_world and swing.any():
-            # Swing legs: the foot's world velocity given the measured base motion (measured Jacobians).
-            legs_m = np.array([jac[k, :, 6 + 3 * k : 9 + 3 * k] for k in range(4)])[swing]
-            legs_mt = np.swapaxes(legs_m, 1, 2)
-            rhs_m = feet_vel[swing] - jac[swing, :, :6] @ v[:6]
-            pinv = pinv.copy()
-            pinv[swing] = np.linalg.inv(legs_mt @ legs_m + self._damping) @ legs_mt
-            rhs[swing] = rhs_m
-        v_des[6:] = (pinv @ rhs[:, :, None]).reshape(12)
-
-        if self.feedforward:
-            a_des = np.zeros(18)
-            a_des[:3] = rot_des.T @ lin_acc
-            # Foot acceleration drift J-dot v at the target (classical acceleration with zero a).
-            data_des = self._data_des
-            pin.forwardKinematics(model, data_des, q_des, v_des, _ZERO18)
-            drift = np.array(
-                [
-                    pin.getFrameClassicalAcceleration(model, data_des, fid, self._lwa).linear
-                    for fid in self._frames
-                ]
-            )
-            rhs = feet_acc - jac_des[:, :, :6] @ a_des[:6] - drift
-            a_des[6:] = (pinv @ rhs[:, :, None]).reshape(12)
-            f = forces * stance[:, None]
-            tau_ff = pin.rnea(model, data, q, v, a_des)[6:] - np.einsum("kij,ki->j", jac[:, :, 6:], f)
-        else:
-            tau_ff = np.zeros(12)
-
-        stance3 = np.repeat(stance, 3)
-        kp = np.where(stance3, self.kp_stance, self.kp_swing)
-        kd = np.where(stance3, self.kd_stance, self.kd_swing)
-        tau = tau_ff + kp * (q_des[7:] - q[7:]) + kd * (v_des[6:] - v[6:])
+        q_des, v_des = self.q_des, self.v_des
+        q_des[:3], q_des[3:7], q_des[7:] = (bx, by, bz), quat, joints_des
+        v_des[:3], v_des[3:6], v_des[6:] = (vx_b, vy_b, vz_b), (wx, wy, wz), qd_des
+        self.last_ik_error = np.array(errors)
+        self.feet_measured = np.array(measured).reshape(4, 3)
+        tau = np.array(tau_pd)
+        if feedforward:
+            a_des = np.array([ax_b, ay_b, az_b, 0.0, 0.0, 0.0, *qdd_des])
+            tau += pin.rnea(model, self._data, q, v, a_des)[6:]
         if not np.all(np.isfinite(tau)):
             _raise_non_finite(locals())
         peak = float(np.abs(tau).max())

@@ -6,12 +6,13 @@ import struct
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
+from math import acos, atan2, cos, pi, sin, sqrt
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from contactplan.config import at_least, configure, positive, require
+from contactplan.config import at_least, configure, one_of, positive, require
 from contactplan.registry import ROBOTS
 from contactplan.robots.assets import example_robot_data_share, solo12_urdf
 
@@ -22,7 +23,11 @@ FOOT_LINKS = tuple(f"{foot}_FOOT" for foot in FEET)
 LEG_JOINTS = ("HAA", "HFE", "KFE")
 """Joints of one leg, hip to knee: hip abduction/adduction (x axis), hip and knee flexion (y axis)."""
 
+IK_METHODS = ("closed_form", "newton")
+"""``robot.ik_method`` values: the closed-form leg solution, or damped Newton iterations (the former IK)."""
+
 _PACKAGE_PREFIX = "package://"
+_TWO_PI = 2.0 * pi
 _IK_MAX_STEP_RAD = 0.5  # largest joint change of one damped Newton step
 
 
@@ -106,6 +111,156 @@ def _foot_radius_from_urdf(tree: ET.ElementTree) -> float:
     return float(np.mean(radii))
 
 
+def quat_matrix(quat: np.ndarray) -> np.ndarray:
+    """(3, 3) rotation of a unit quaternion (x, y, z, w)."""
+    x, y, z, w = quat
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+class LegKinematics:
+    """Closed-form kinematics of Solo12's four 3-DoF legs in the base frame, all legs at once.
+
+    Each leg is HAA (about the base x axis, at ``hip``), HFE and KFE (both about y) with only lateral (y)
+    offsets between them and links of ``l1`` (thigh) and ``l2`` (shank) along −z: the foot sphere centre in
+    the base frame is ``hip + Rx(q1) (x', d, z')`` with the planar ``x' = −l1 sin q2 − l2 sin(q2 + q3)``,
+    ``z' = −l1 cos q2 − l2 cos(q2 + q3)`` and ``d`` the sum of the lateral offsets. The constants are read
+    from the pinocchio model, which must have this structure (checked). Arrays are (4, ...) in ``FEET``
+    order, joints (4, 3) as (HAA, HFE, KFE), lengths in m, angles in rad.
+
+    Attributes:
+        hip: (4, 3) HAA joint origins in the base frame, m.
+        lateral: (4,) d, m (+ for left legs).
+        l1, l2: (4,) thigh and shank lengths, m.
+        knee_sign: (4,) sign of the knee angle of the standing posture's branch (front −, hind +).
+    """
+
+    def __init__(self, model: Any, joint_ids: Sequence[int], foot_frames: Sequence[int], knee_sign) -> None:
+        hip, lateral, l1, l2 = [], [], [], []
+        for leg, fid in enumerate(foot_frames):
+            haa, hfe, kfe = joint_ids[3 * leg : 3 * leg + 3]
+            kinds = tuple(model.joints[j].shortname() for j in (haa, hfe, kfe))
+            frame = model.frames[fid]
+            places = [model.jointPlacements[j] for j in (haa, hfe, kfe)] + [frame.placement]
+            t_hfe, t_kfe, t_foot = (np.asarray(pl.translation) for pl in places[1:])
+            ok = (
+                kinds == ("JointModelRX", "JointModelRY", "JointModelRY")
+                and int(frame.parentJoint) == kfe
+                and all(np.allclose(pl.rotation, np.eye(3)) for pl in places)
+                and np.allclose([t_hfe[0], t_hfe[2], t_kfe[0], t_foot[0]], 0.0)
+            )
+            if not ok:
+                raise ValueError("the Solo12 model's legs are not HAA(x)-HFE(y)-KFE(y) chains with y offsets")
+            hip.append(np.asarray(places[0].translation))
+            lateral.append(t_hfe[1] + t_kfe[1] + t_foot[1])
+            l1.append(-t_kfe[2])
+            l2.append(-t_foot[2])
+        self.hip = np.array(hip)
+        self.lateral, self.l1, self.l2 = np.array(lateral), np.array(l1), np.array(l2)
+        self.knee_sign = np.where(np.asarray(knee_sign, dtype=float) < 0, -1.0, 1.0)
+
+        self._hip = [tuple(float(x) for x in h) for h in self.hip]
+        self._consts = [
+            (float(self.lateral[k]), float(self.l1[k]), float(self.l2[k]), float(self.knee_sign[k]))
+            for k in range(4)
+        ]
+
+    # Scalar code, one leg per call: a controller runs these 1000 times a second, and on 3-vectors plain
+    # floats are several times faster than NumPy (whose per-call overhead dominates such small arrays).
+    def leg_forward(self, k: int, q1: float, q2: float, q3: float) -> tuple[float, ...]:
+        """Foot centre (x, y, z) and Jacobian J (row-major, 9 entries) of leg k, base frame: a 12-tuple."""
+        d, l1, l2, _ = self._consts[k]
+        hx, hy, hz = self._hip[k]
+        c1, s1 = cos(q1), sin(q1)
+        s23, c23 = sin(q2 + q3), cos(q2 + q3)
+        x = -l1 * sin(q2) - l2 * s23
+        z = -l1 * cos(q2) - l2 * c23
+        return (
+            hx + x,
+            hy + d * c1 - z * s1,
+            hz + d * s1 + z * c1,
+            0.0,
+            z,
+            -l2 * c23,
+            -d * s1 - z * c1,
+            x * s1,
+            -l2 * s23 * s1,
+            d * c1 - z * s1,
+            -x * c1,
+            l2 * s23 * c1,
+        )
+
+    def leg_drift(
+        self, k: int, q1: float, q2: float, q3: float, w1: float, w2: float, w3: float
+    ) -> tuple[float, float, float]:
+        """J̇ q̇ of leg k (base frame, m/s²): the foot's acceleration relative to the base at zero q̈."""
+        d, l1, l2, _ = self._consts[k]
+        c1, s1 = cos(q1), sin(q1)
+        s23, c23 = sin(q2 + q3), cos(q2 + q3)
+        x = -l1 * sin(q2) - l2 * s23
+        z = -l1 * cos(q2) - l2 * c23
+        w23 = w2 + w3
+        # the planar velocity and its derivative at q̈ = 0, then through Rx(q1)
+        xd = z * w2 - l2 * c23 * w3
+        zd = -x * w2 + l2 * s23 * w3
+        xdd = zd * w2 + l2 * s23 * w23 * w3
+        zdd = -xd * w2 + l2 * c23 * w23 * w3
+        w11 = w1 * w1
+        return (
+            xdd,
+            -d * c1 * w11 - zdd * s1 - 2.0 * zd * c1 * w1 + z * s1 * w11,
+            -d * s1 * w11 + zdd * c1 - 2.0 * zd * s1 * w1 - z * c1 * w11,
+        )
+
+    def leg_inverse(self, k: int, x: float, y: float, z: float) -> tuple[float, float, float]:
+        """Joint angles (q1, q2, q3) of leg k that put its foot centre at (x, y, z), base frame.
+
+        The knee keeps the branch of ``knee_sign``; an unreachable target gets the nearest posture (the leg
+        stretched towards it, or the foot on the HAA circle of radius ``lateral``).
+        """
+        d, l1, l2, sign = self._consts[k]
+        hx, hy, hz = self._hip[k]
+        px, py, pz = x - hx, y - hy, z - hz
+        zp = -sqrt(max(py * py + pz * pz - d * d, 0.0))
+        q1 = atan2(pz, py) - atan2(zp, d)
+        c3 = (px * px + zp * zp - l1 * l1 - l2 * l2) / (2.0 * l1 * l2)
+        q3 = sign * acos(min(max(c3, -1.0), 1.0))
+        q2 = atan2(-px, -zp) - atan2(l2 * sin(q3), l1 + l2 * cos(q3))
+        return (q1 + pi) % _TWO_PI - pi, (q2 + pi) % _TWO_PI - pi, q3
+
+    # Whole-robot (4, ...) arrays, for code outside a control loop.
+    def forward(self, joints: np.ndarray, joint_velocities: np.ndarray | None = None):
+        """Foot centres (4, 3), Jacobians (4, 3, 3) and, given joint velocities, the drift J̇ q̇ (4, 3).
+
+        Args:
+            joints: (4, 3) leg joint angles, rad.
+            joint_velocities: (4, 3) rad/s, or None.
+
+        Returns:
+            (feet, jac) or (feet, jac, drift), all in the base frame (m, m/rad, m/s²): the foot centre's
+            velocity relative to the base is ``jac @ qdot`` and its acceleration ``jac @ qddot + drift``.
+        """
+        joints = np.asarray(joints, dtype=float).reshape(4, 3).tolist()
+        out = np.array([self.leg_forward(k, *joints[k]) for k in range(4)])
+        feet, jac = out[:, :3], out[:, 3:].reshape(4, 3, 3)
+        if joint_velocities is None:
+            return feet, jac
+        w = np.asarray(joint_velocities, dtype=float).reshape(4, 3).tolist()
+        drift = np.array([self.leg_drift(k, *joints[k], *w[k]) for k in range(4)])
+        return feet, jac, drift
+
+    def inverse(self, targets: np.ndarray) -> np.ndarray:
+        """(4, 3) joint angles that put each foot centre at ``targets`` (4, 3, base frame, m); see
+        :meth:`leg_inverse`."""
+        t = np.asarray(targets, dtype=float).reshape(4, 3).tolist()
+        return np.array([self.leg_inverse(k, *t[k]) for k in range(4)])
+
+
 @dataclass(frozen=True, kw_only=True)
 class Solo12Config:
     """Parameters of :class:`Solo12` (``robot=solo12``); see its Args."""
@@ -115,13 +270,15 @@ class Solo12Config:
     joint_velocity_limit: float = 30.0  # rad/s, checked by controllers
     foot_radius: float | None = None  # m; None reads it from the foot collision geometry (0.016 m)
     standing_state: str = "standing"  # SRDF group_state: standing (HAA +-0.1 rad) or straight_standing
-    ik_tolerance: float = 1e-5  # m, foot IK stops below this error
-    ik_max_iters: int = 30  # damped Newton iterations per IK call
-    ik_damping: float = 1e-6  # m^2, Levenberg-Marquardt damping
+    ik_method: str = "closed_form"  # closed_form (exact, per leg) | newton (damped Newton iterations)
+    ik_tolerance: float = 1e-5  # m, newton: foot IK stops below this error
+    ik_max_iters: int = 30  # newton: damped Newton iterations per IK call
+    ik_damping: float = 1e-6  # m^2, newton: Levenberg-Marquardt damping
 
     def __post_init__(self) -> None:
         positive(self, "torque_limit", "joint_velocity_limit", "ik_tolerance", "ik_damping")
         at_least(self, 1, "ik_max_iters")
+        one_of(self, "ik_method", IK_METHODS)
         radius = self.foot_radius
         require(radius is None or radius > 0, "foot_radius", f"must be > 0 (m) or null, got {radius!r}")
 
@@ -150,15 +307,19 @@ class Solo12:
             (a sphere's radius, or the depth of a mesh below the foot frame: 0.016 m for Solo12).
         standing_state: the SRDF ``group_state`` used as standing posture ("standing": HAA +-0.1 rad;
             "straight_standing": HAA 0, feet exactly on the (0.19, 0.147) m stone grid).
-        ik_tolerance: IK stops once every foot is this close to its target, m.
-        ik_max_iters: damped Newton iterations of one IK call.
-        ik_damping: Levenberg-Marquardt damping of the IK step, m^2.
+        ik_method: "closed_form" (default): the exact per-leg solution of :class:`LegKinematics`, the knee
+            on the standing posture's branch; "newton": damped Newton iterations from the previous answer
+            (the former IK, kept for comparison).
+        ik_tolerance: newton: IK stops once every foot is this close to its target, m.
+        ik_max_iters: newton: damped Newton iterations of one IK call.
+        ik_damping: newton: Levenberg-Marquardt damping of the IK step, m^2.
 
     Attributes:
         model: the pinocchio model (free-flyer root, nq = 19, nv = 18).
         data: a pinocchio data of ``model`` owned by this object (``new_data()`` makes others).
         mass: total mass, kg.
         foot_frame_ids: the 4 pinocchio frame ids of ``FOOT_LINKS``.
+        legs: the closed-form leg kinematics (:class:`LegKinematics`).
         joint_names: the 12 actuated joints in pinocchio order.
         q_standing: (19,) the SRDF standing configuration (base at the SRDF height).
         last_ik_error: (4,) foot errors of the last ``inverse_kinematics`` call, m.
@@ -215,6 +376,9 @@ class Solo12:
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         self._ez = np.array([0.0, 0.0, 1.0])
         self._ik_eye = self.ik_damping * np.eye(3)[None]
+        self.ik_method = cfg.ik_method
+        joint_ids = [int(self.model.getJointId(name)) for name in self.joint_names]
+        self.legs = LegKinematics(self.model, joint_ids, self.foot_frame_ids, self.q_standing[9::3])
 
     # ------------------------------------------------------------------ helpers
     def new_data(self) -> Any:
@@ -304,23 +468,22 @@ class Solo12:
     ) -> np.ndarray | tuple[np.ndarray, np.ndarray]:
         """Joint angles that put each foot contact point at its target for a given base pose.
 
-        Per-leg damped Newton (Levenberg-Marquardt) on the four independent 3x3 leg problems at once,
-        started from ``q0`` or else from the previous call's answer (the standing posture at first), so that
-        a controller calling it every millisecond converges in one or two iterations. No joint limits apply
-        (the URDF's are placeholders); starting from the standing posture keeps the knees in their usual
-        configuration (front knees back, hind knees forward).
+        ``ik_method = "closed_form"``: the exact solution of each leg (:meth:`LegKinematics.inverse`),
+        front knees back and hind knees forward as in the standing posture; an unreachable target gets the
+        leg stretched towards it. ``"newton"``: per-leg damped Newton (Levenberg-Marquardt) on the four
+        independent 3x3 leg problems at once, started from ``q0`` or else from the previous call's answer
+        (the standing posture at first). No joint limits apply (the URDF's are placeholders).
 
         Args:
             base_pose: (7,) [x, y, z, qx, qy, qz, qw] of the base in the world (m; unit quaternion).
             feet: (4, 3) target contact points in the world frame, m.
-            q0: optional (12,) starting joint angles, rad.
+            q0: optional (12,) starting joint angles of the Newton iterations, rad (closed form: unused).
             return_error: also return the error report.
 
         Returns:
             joints (12,) rad; with ``return_error`` a tuple (joints, error) where error (4,) is the remaining
             distance (m) of each foot contact point to its target (above ``ik_tolerance``: out of reach).
-            The error of the last call is also kept in ``last_ik_error``, and ``data`` holds the forward
-            kinematics and joint Jacobians (``computeJointJacobians``) of the returned configuration.
+            The error of the last call is also kept in ``last_ik_error``.
         """
         pin = self._pin
         pose = np.asarray(base_pose, dtype=float)
@@ -340,6 +503,15 @@ class Solo12:
                 raise ValueError(f"q0 must be finite (12,) joint angles (rad), got shape {start.shape}")
             q[7:] = start
         targets = targets + self.foot_radius * self._ez
+        if self.ik_method == "closed_form":
+            rot = quat_matrix(q[3:7])
+            local = (targets - q[:3]) @ rot  # base frame
+            joints = self.legs.inverse(local)
+            feet, _ = self.legs.forward(joints)
+            err = np.linalg.norm(feet - local, axis=1)
+            self._last_ik = joints.reshape(12)
+            self.last_ik_error = err
+            return (self._last_ik.copy(), err) if return_error else self._last_ik.copy()
         data, model, lwa, frames = self.data, self.model, self._lwa, self.foot_frame_ids
         tol2 = self.ik_tolerance**2
         for it in range(self.ik_max_iters + 1):

@@ -142,6 +142,11 @@ def check_state(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def check_torque(tau: np.ndarray, limit: float) -> np.ndarray:
     """(12,) torques clipped to +-limit (N.m), or ValueError naming ``tau``."""
     tau = np.asarray(tau, dtype=float)
-    if tau.shape != (12,) or not np.all(np.isfinite(tau)):
+    if tau.shape != (12,):
         raise ValueError(f"tau must be finite (12,) joint torques (N.m), got shape {tau.shape}")
-    return np.clip(tau, -limit, limit)
+    top = np.abs(tau).max()  # NaN propagates: one reduction checks both finiteness and the limit
+    if not top <= limit:
+        if not np.isfinite(top):
+            raise ValueError(f"tau must be finite (12,) joint torques (N.m), got {tau}")
+        return np.clip(tau, -limit, limit)
+    return tau

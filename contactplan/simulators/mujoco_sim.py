@@ -7,6 +7,7 @@ import os
 import sys
 from collections.abc import Sequence
 from dataclasses import dataclass
+from math import sqrt
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -169,6 +170,14 @@ class MuJoCoSimulator:
         self._floor_geom = m.geom("floor").id
         self._stone_of_geom = {m.geom(f"stone_{i}").id: i for i in kept}
         self._force = np.zeros(6)
+        # Index maps of state() (MuJoCo's free-joint quaternion is w first) and contacts().
+        r, rv = self._root_q, self._root_v
+        self._q_index = np.concatenate([np.arange(r, r + 3), [r + 4, r + 5, r + 6, r + 3], self._qadr])
+        self._v_index = np.concatenate([np.arange(rv, rv + 6), self._vadr])
+        self._geom_body = m.geom_bodyid.tolist()
+        self._body_name = [m.body(b).name for b in range(m.nbody)]
+        self._geom_scene = {self._floor_geom: ("floor", None)}
+        self._geom_scene.update({g: ("stone", i) for g, i in self._stone_of_geom.items()})
         self.reset(robot.standing_configuration(), np.zeros(18))
 
     def _require(self) -> Any:
@@ -195,13 +204,18 @@ class MuJoCoSimulator:
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q (19,), v (18,)) in pinocchio conventions."""
         d = self._require()
-        r, rv = self._root_q, self._root_v
-        w, x, y, z = d.qpos[r + 3 : r + 7]
-        quat = np.array([x, y, z, w]) / np.linalg.norm([x, y, z, w])
-        q = np.concatenate([d.qpos[r : r + 3], quat, d.qpos[self._qadr]])
-        v = np.concatenate(
-            [_quat_matrix(quat).T @ d.qvel[rv : rv + 3], d.qvel[rv + 3 : rv + 6], d.qvel[self._vadr]]
-        )
+        # One gather each (index maps built in load), then the quaternion and the base velocity in
+        # scalars: this runs at every step, where NumPy calls on 3- and 4-vectors cost more than the math.
+        q = d.qpos[self._q_index]
+        v = d.qvel[self._v_index]
+        x, y, z, w = q[3:7].tolist()
+        n = 1.0 / sqrt(x * x + y * y + z * z + w * w)
+        x, y, z, w = x * n, y * n, z * n, w * n
+        q[3:7] = (x, y, z, w)
+        a, b, c = v[:3].tolist()  # world frame; to the base frame: R^T (a, b, c)
+        v[0] = (1 - 2 * (y * y + z * z)) * a + 2 * (x * y + z * w) * b + 2 * (x * z - y * w) * c
+        v[1] = 2 * (x * y - z * w) * a + (1 - 2 * (x * x + z * z)) * b + 2 * (y * z + x * w) * c
+        v[2] = 2 * (x * z + y * w) * a + 2 * (y * z - x * w) * b + (1 - 2 * (x * x + y * y)) * c
         return q, v
 
     def step(self, tau: np.ndarray) -> None:
@@ -215,26 +229,27 @@ class MuJoCoSimulator:
         """Every robot contact with the floor or a stone (at MuJoCo's point between the two surfaces)."""
         d = self._require()
         m = self.model
+        n = d.ncon
+        if n == 0:
+            return []
+        # The contact arrays at once (d.contact[i] builds an object per contact, at every step).
+        geoms = d.contact.geom[:n].tolist()
+        positions = d.contact.pos[:n]
+        body_of, scene_of = self._geom_body, self._geom_scene
         out = []
-        for i in range(d.ncon):
-            c = d.contact[i]
-            g1, g2 = int(c.geom1), int(c.geom2)
-            b1, b2 = int(m.geom_bodyid[g1]), int(m.geom_bodyid[g2])
-            robot_body, scene_geom = (b2, g1) if b1 == 0 else (b1, g2)
-            if scene_geom == self._floor_geom:
-                kind, stone = "floor", None
-            elif scene_geom in self._stone_of_geom:
-                kind, stone = "stone", self._stone_of_geom[scene_geom]
-            else:
+        for i, (g1, g2) in enumerate(geoms):
+            robot_body, scene_geom = (body_of[g2], g1) if body_of[g1] == 0 else (body_of[g1], g2)
+            scene = scene_of.get(scene_geom)
+            if scene is None:
                 continue
             self._mj.mj_contactForce(m, d, i, self._force)
             out.append(
                 Contact(
-                    link=m.body(robot_body).name,
+                    link=self._body_name[robot_body],
                     foot=self._foot_of_body.get(robot_body),
-                    body=kind,
-                    stone=stone,
-                    position=np.array(c.pos, dtype=float),
+                    body=scene[0],
+                    stone=scene[1],
+                    position=positions[i].copy(),
                     normal_force=float(max(self._force[0], 0.0)),
                 )
             )

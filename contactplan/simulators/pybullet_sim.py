@@ -21,6 +21,9 @@ if TYPE_CHECKING:
     from contactplan.robots.solo12 import Solo12
 
 
+_COMPOUND_MAX = 16  # shapes of one createCollisionShapeArray (PyBullet's MAX_COMPOUND_COLLISION_SHAPES)
+
+
 def _quat_matrix(quat: Sequence[float]) -> np.ndarray:
     """(3, 3) rotation of a unit quaternion (x, y, z, w)."""
     x, y, z, w = quat
@@ -127,19 +130,27 @@ class PyBulletSimulator:
 
         plane = p.createCollisionShape(pybullet.GEOM_PLANE)
         self._floor = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=plane)
-        self._stone_of_body: dict[int, int] = {}
-        for i in kept:
-            shape = p.createCollisionShape(pybullet.GEOM_CYLINDER, radius=radius, height=float(h[i]))
-            visual = p.createVisualShape(
-                pybullet.GEOM_CYLINDER, radius=radius, length=float(h[i]), rgbaColor=(0.6, 0.6, 0.6, 1.0)
+        # The stones in static bodies of up to 16 cylinders each (PyBullet's largest compound shape): one
+        # body per stone made the collision broadphase a third of every step on the 81-stone map. A
+        # contact names its stone by the nearest centre among its body's cylinders.
+        self._stones_of_body: dict[int, list[tuple[int, float, float]]] = {}
+        for first in range(0, len(kept), _COMPOUND_MAX):
+            chunk = kept[first : first + _COMPOUND_MAX]
+            n = len(chunk)
+            frames = [(float(xy[i, 0]), float(xy[i, 1]), float(h[i]) / 2) for i in chunk]
+            lengths = [float(h[i]) for i in chunk]
+            shape = p.createCollisionShapeArray(
+                [pybullet.GEOM_CYLINDER] * n,
+                radii=[radius] * n,
+                lengths=lengths,
+                collisionFramePositions=frames,
             )
-            body = p.createMultiBody(
-                baseMass=0.0,
-                baseCollisionShapeIndex=shape,
-                baseVisualShapeIndex=visual,
-                basePosition=(float(xy[i, 0]), float(xy[i, 1]), float(h[i]) / 2),
+            visual = p.createVisualShapeArray(
+                [pybullet.GEOM_CYLINDER] * n, radii=[radius] * n, lengths=lengths, visualFramePositions=frames
             )
-            self._stone_of_body[body] = i
+            body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, baseVisualShapeIndex=visual)
+            p.changeVisualShape(body, -1, rgbaColor=(0.6, 0.6, 0.6, 1.0))
+            self._stones_of_body[body] = [(i, f[0], f[1]) for i, f in zip(chunk, frames, strict=True)]
 
         # loadURDF reads a file: write the simulation URDF (absolute mesh paths) to a temporary one.
         fd, path = tempfile.mkstemp(suffix=".urdf", prefix="solo12_")
@@ -179,7 +190,7 @@ class PyBulletSimulator:
                 angularDamping=0.0,
                 jointDamping=0.0,
             )
-        for body in (self._floor, *self._stone_of_body):
+        for body in (self._floor, *self._stones_of_body):
             p.changeDynamics(body, -1, lateralFriction=self.friction, restitution=self.restitution)
         # Torque control: the default velocity motors (max force 0) would otherwise hold the joints.
         p.setJointMotorControlArray(
@@ -213,15 +224,31 @@ class PyBulletSimulator:
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q (19,), v (18,)) in pinocchio conventions."""
         p = self._require()
-        com_pos, com_orn = p.getBasePositionAndOrientation(self._robot_id)
-        lin_com, omega = p.getBaseVelocity(self._robot_id)
+        rid = self._robot_id
+        com_pos, com_orn = p.getBasePositionAndOrientation(rid)
+        (lx, ly, lz), (wx, wy, wz) = p.getBaseVelocity(rid)
         pos, orn = p.multiplyTransforms(com_pos, com_orn, *self._base_inertial_inv)
-        rot = _quat_matrix(orn)
-        omega = np.asarray(omega)
-        lin = np.asarray(lin_com) + np.cross(omega, np.asarray(pos) - np.asarray(com_pos))
-        joints = p.getJointStates(self._robot_id, self._joints)
-        q = np.concatenate([pos, orn, [s[0] for s in joints]])
-        v = np.concatenate([rot.T @ lin, rot.T @ omega, [s[1] for s in joints]])
+        joints = p.getJointStates(rid, self._joints)
+        # Scalars from here: this runs at every step, where NumPy calls on 3-vectors cost more than the
+        # math. The base link's velocity from the inertial frame's: v = v_com + w x (p - p_com).
+        dx, dy, dz = pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2]
+        lx, ly, lz = lx + wy * dz - wz * dy, ly + wz * dx - wx * dz, lz + wx * dy - wy * dx
+        x, y, z, w = orn
+        r00, r01, r02 = 1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)
+        r10, r11, r12 = 2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)
+        r20, r21, r22 = 2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)
+        q = np.array([*pos, *orn, *(s[0] for s in joints)])
+        v = np.array(
+            [
+                r00 * lx + r10 * ly + r20 * lz,
+                r01 * lx + r11 * ly + r21 * lz,
+                r02 * lx + r12 * ly + r22 * lz,
+                r00 * wx + r10 * wy + r20 * wz,
+                r01 * wx + r11 * wy + r21 * wz,
+                r02 * wx + r12 * wy + r22 * wz,
+                *(s[1] for s in joints),
+            ]
+        )
         return q, v
 
     def step(self, tau: np.ndarray) -> None:
@@ -242,8 +269,10 @@ class PyBulletSimulator:
             body_b, link_a = c[2], c[3]
             if body_b == self._floor:
                 kind, stone = "floor", None
-            elif body_b in self._stone_of_body:
-                kind, stone = "stone", self._stone_of_body[body_b]
+            elif body_b in self._stones_of_body:
+                x, y = c[6][0], c[6][1]
+                stone = min(self._stones_of_body[body_b], key=lambda e: (e[1] - x) ** 2 + (e[2] - y) ** 2)[0]
+                kind = "stone"
             else:
                 continue
             out.append(

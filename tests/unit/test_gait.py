@@ -151,3 +151,18 @@ def test_foot_targets_stand_on_the_stones_and_swing_between_them():
     np.testing.assert_allclose(end, fh[2], atol=1e-6)
     pos, _, _, contact = gait.foot_targets(fh, 100.0)
     assert contact.all() and np.allclose(pos, fh[-1])
+
+
+def test_foot_trajectory_is_foot_targets_at_every_time():
+    gait = JumpGait()
+    fh = footholds_forward()
+    times = np.arange(0.0, gait.duration(len(fh)) + 0.3, 0.001)
+    pos, vel, acc, contact = gait.foot_trajectory(fh, times)
+    assert pos.shape == (len(times), 4, 3) and contact.shape == (len(times), 4)
+    for i in range(0, len(times), 7):
+        p, v, a, c = gait.foot_targets(fh, times[i])
+        np.testing.assert_allclose(pos[i], p, atol=1e-12)
+        np.testing.assert_allclose(vel[i], v, atol=1e-9)
+        np.testing.assert_allclose(acc[i], a, atol=1e-7)
+        assert (contact[i] == c).all()
+    assert contact.any() and not contact.all()
