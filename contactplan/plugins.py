@@ -20,6 +20,8 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.robots.solo12",
     "contactplan.simulators.pybullet_sim",
     "contactplan.simulators.mujoco_sim",
+    "contactplan.simulators.pybullet_fingers",
+    "contactplan.simulators.mujoco_fingers",
     "contactplan.searchers.mcts",
     "contactplan.searchers.direct",
     "contactplan.solvers.object_admm",

@@ -14,6 +14,9 @@ from contactplan.robots.assets import fingerpro_urdf
 
 TIP_FRAME = "finger_tip_link"
 """Name of the fingertip frame in the FingerPro URDF (origin at the centre of the 1 cm tip sphere)."""
+TIP_RADIUS = 0.01
+"""Radius of the FingerPro tip sphere (m): the lower half of ``tip_sim.stl`` is a 1 cm-radius hemisphere
+centred on ``TIP_FRAME``. A tip touching a surface has its frame this far out along the surface normal."""
 BASE_FRAME = "finger_base_link"
 """URDF frame placed by ``base_positions`` / ``base_yaws_deg``: on the first joint's axis."""
 JOINT_NAMES = ("finger_base_to_upper_joint", "finger_upper_to_middle_joint", "finger_middle_to_lower_joint")
@@ -510,6 +513,38 @@ class TwoFingerPlatform:
         pen = self._penetration(fingers, q, rot, pos, np.asarray(half_size, dtype=float))
         ok = (err <= self.ik_tolerance) & (pen <= self.collision_depth)
         return ok.reshape(self.n_fingers, n_pts)
+
+    # ------------------------------------------------------------------ control (execution in physics)
+    def tip_jacobian(self, finger: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The fingertip's world position and its translational Jacobian.
+
+        Args:
+            finger: 0 or 1.
+            q: (3,) joint positions, rad.
+
+        Returns:
+            tip (3,) world position of ``TIP_FRAME``, m; jac (3, 3) d tip / d q in the world frame, m/rad
+            (column k: joint k's world axis x its lever arm to the tip).
+        """
+        f = np.array([self._check_finger(finger)])
+        tip, jac = self._tip_and_jacobian(f, np.asarray(q, dtype=float).reshape(1, 3))
+        return tip[0], jac[0]
+
+    def gravity_torque(self, finger: int, q: np.ndarray, gravity: float = 9.81) -> np.ndarray:
+        """(3,) joint torques (N.m) that hold the finger's links still against gravity (world -z).
+
+        Computed by pinocchio's ``computeGeneralizedGravity`` on the finger's model (the URDF's link
+        masses and centres of mass, the base placement built in).
+        """
+        import pinocchio as pin
+
+        f = self._check_finger(finger)
+        model = self.models[f]
+        if not hasattr(self, "_gravity_data"):
+            self._gravity_data = [m.createData() for m in self.models]
+        model.gravity.linear = np.array([0.0, 0.0, -float(gravity)])
+        tau = pin.computeGeneralizedGravity(model, self._gravity_data[f], np.asarray(q, dtype=float))
+        return np.array(tau, dtype=float)
 
 
 def _cross(u: np.ndarray, v: np.ndarray) -> np.ndarray:
