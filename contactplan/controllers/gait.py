@@ -161,6 +161,11 @@ class JumpGait:
             raise ValueError("footholds must be finite")
         return footholds
 
+    def schedule(self, t, n_stances: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Vectorised :meth:`phase` of a plan of ``n_stances``: stance index (N,), in_stance (N,) and the
+        time since the stance or flight began (N,) s, for times t (N,) s."""
+        return self._schedule(t, n_stances)
+
     def _schedule(self, t: np.ndarray, n_stances: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Vectorised :meth:`phase`: stance index (N,), in_stance (N,), time since the phase began (N,), s."""
         t = np.maximum(np.asarray(t, dtype=float), 0.0)

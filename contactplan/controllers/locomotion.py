@@ -24,7 +24,8 @@ class ExecutionResult:
             consecutive checks; at no simulator step a non-foot contact or a foot below a third of the
             stone height).
         reason: "success", or why the run stopped: "non-foot contact", "foot below stones", "fell",
-            "timeout", "controller".
+            "foot off its stone", "timeout", "controller". Every failure but "timeout" stops the run at the
+            step (or check) where it became certain.
         detail: what stopped a failed run and when, e.g. "FL_LOWER_LEG touched stone 41 at t = 1.203 s";
             empty for a success or a timeout.
         feasible: same as ``success`` (the verdict the search reads).
@@ -72,11 +73,14 @@ class ExecutionConfig:
     half_knot_lead: bool = True  # MPC x0 / CoM reference half a knot ahead (semi-implicit positions)
     acceleration_feedforward: bool = True  # the planned forces' CoM acceleration enters the WBC
     landing_blend: float = 0.05  # s from the touch-down base orientation to level
+    stop_off_stone: bool = True  # stop at once when a stance foot is off its planned stone
+    off_stone_delay: float = 0.02  # s after a touch-down before a stance foot must be on its stone
+    max_tilt: float = 1.0  # rad of base roll or pitch beyond which the robot has fallen
 
     def __post_init__(self) -> None:
-        positive(self, "replan_period", "check_period", "leg_drop")
+        positive(self, "replan_period", "check_period", "leg_drop", "max_tilt")
         at_least(self, 1, "success_checks")
-        at_least(self, 0, "stone_margin", "extra_time", "landing_blend")
+        at_least(self, 0, "stone_margin", "extra_time", "landing_blend", "off_stone_delay")
 
 
 class JumpMPCExecutor:
@@ -109,6 +113,12 @@ class JumpMPCExecutor:
             13/24 successes in PyBullet against 20/24).
         acceleration_feedforward: give the WBC the CoM acceleration of the planned forces (the base
             acceleration of its inverse dynamics); False: zero.
+        stop_off_stone: in a stance, ``off_stone_delay`` s or more after its touch-down, stop with "foot
+            off its stone" when a foot's contact point is more than 2 cm below its planned stone's top (at
+            every step) or farther than the stone radius plus the foot radius (xy) from its centre (at every
+            check): no stone carries that foot, and it cannot stand on the plan's stones.
+        off_stone_delay: s after a touch-down before its stance feet must stand on their stones.
+        max_tilt: rad; a base rolled or pitched beyond it has fallen ("fell"), checked at every step.
     """
 
     def __init__(
@@ -144,6 +154,9 @@ class JumpMPCExecutor:
         self.half_knot_lead = cfg.half_knot_lead
         self.acceleration_feedforward = cfg.acceleration_feedforward
         self.landing_blend = cfg.landing_blend
+        self.stop_off_stone, self.off_stone_delay = cfg.stop_off_stone, cfg.off_stone_delay
+        # |roll| or |pitch| > max_tilt  <=>  the base z axis's world z component < cos(max_tilt)
+        self._min_up = float(np.cos(cfg.max_tilt))
         self._loaded_terrain: Any = None
 
     def run(
@@ -205,6 +218,11 @@ class JumpMPCExecutor:
         feet_measured = getattr(self.controller, "feet_measured", None) is not None
         limit = robot.torque_limit
         block0 = 0
+        # Lowest contact point (m) of each foot on its planned stone at each step: 2 cm below the top in a
+        # stance from off_stone_delay after its touch-down, -inf where the test does not apply.
+        s_idx, in_st, since = gait.schedule(times, len(jumps))
+        settled = in_st & (since >= self.off_stone_delay - 1e-9) & self.stop_off_stone
+        lowest = np.where(settled[:, None], footholds[s_idx, :, 2] - 0.02, -np.inf)
         for step in range(n_steps):
             t = step * dt
             q, v = sim.state()
@@ -315,6 +333,17 @@ class JumpMPCExecutor:
                 break
             # The controller computed the feet at this q (the same kinematics as robot.foot_positions).
             feet_now = self.controller.feet_measured if feet_measured else self._feet(q, data)
+            if self.stop_off_stone and (feet_now[:, 2] < lowest[step]).any():
+                stance = int(s_idx[step])
+                off = self._off_stone(terrain, feet_now, footholds[stance])
+                if off is not None:
+                    foot, what = off
+                    reason = "foot off its stone"
+                    detail = (
+                        f"foot {robot.FEET[foot]} {what} its stone {jumps[stance][foot]} in stance {stance}"
+                        f" at t = {t:.3f} s"
+                    )
+                    break
             if feet_now[:, 2].min() < low_z:
                 foot = int(np.argmin(feet_now[:, 2]))
                 reason = "foot below stones"
@@ -329,11 +358,27 @@ class JumpMPCExecutor:
                     f"base at z = {q[2]:.3f} m (< {floor_z + self.min_base_height:.3f} m) at t = {t:.3f} s"
                 )
                 break
+            qx, qy = q[3], q[4]
+            up = 1.0 - 2.0 * (qx * qx + qy * qy)  # world z of the base z axis (unit quaternion)
+            if up < self._min_up:
+                reason = "fell"
+                detail = f"base tilted {np.degrees(np.arccos(max(up, -1.0))):.0f} deg at t = {t:.3f} s"
+                break
             if step % self.check_steps:
                 continue
+            stance, in_stance, _ = gait.phase(t, len(jumps))
+            if settled[step]:
+                off = self._off_stone(terrain, feet_now, footholds[stance])
+                if off is not None:
+                    foot, what = off
+                    reason = "foot off its stone"
+                    detail = (
+                        f"foot {robot.FEET[foot]} {what} its stone {jumps[stance][foot]} in stance {stance}"
+                        f" at t = {t:.3f} s"
+                    )
+                    break
             # On the goal stones, every check_period.
             stones_now = self._stones_under(terrain, feet_now)
-            stance, in_stance, _ = gait.phase(t, len(jumps))
             if in_stance and tuple(stones_now) == tuple(jumps[stance]):
                 reached[stance] = True
             on_goal = on_goal + 1 if set(stones_now) == set(goal) and None not in stones_now else 0
@@ -392,6 +437,23 @@ class JumpMPCExecutor:
         feet = np.array(centres)
         feet[:, 2] -= robot.foot_radius
         return feet
+
+    def _off_stone(self, terrain: Any, feet: np.ndarray, planned: np.ndarray) -> tuple[int, str] | None:
+        """(foot, how) of the first foot that no stone top under its planned stone carries, or None.
+
+        Args:
+            feet: (4, 3) contact points, world, m.
+            planned: (4, 3) the planned stones' top centres, world, m.
+        """
+        reach = terrain.radius + self.robot.foot_radius
+        for k in range(4):
+            gap = float(np.hypot(feet[k, 0] - planned[k, 0], feet[k, 1] - planned[k, 1]))
+            if gap > reach:
+                return k, f"is {100 * (gap - terrain.radius):.1f} cm beside"
+            drop = float(planned[k, 2] - feet[k, 2])
+            if drop > 0.02:
+                return k, f"is {100 * drop:.1f} cm below the top of"
+        return None
 
     def _stones_under(self, terrain: Any, feet: np.ndarray) -> list[int | None]:
         """The available stone under each foot contact point (xy within radius + margin, z within 2 cm)."""

@@ -80,8 +80,28 @@ def test_jump_into_a_gap_fails(check: PhysicsCheck, terrain) -> None:
     gap = dataclasses.replace(terrain, removed=np.array([jumps[3][0]]))
     result = check.check(gap, jumps, CentroidalADMM())
     assert not result.success
-    assert result.reason in ("non-foot contact", "foot below stones", "fell", "timeout")
+    assert result.reason in ("non-foot contact", "foot below stones", "fell", "foot off its stone")
     assert result.stances_reached <= 3  # it never stands on the stance over the gap
+
+
+def test_a_foot_off_its_stone_stops_the_run_at_once(check: PhysicsCheck, terrain) -> None:
+    # Over the gap the front-left foot finds no stone top: the run stops a few checks after that
+    # touch-down, before the foot falls to a third of the stone height (the check without the early stop).
+    jumps = _walk(terrain.start, [ROW, ROW])
+    gap = dataclasses.replace(terrain, removed=np.array([jumps[3][0]]))
+    early = check.check(gap, jumps, CentroidalADMM())
+    assert early.reason == "foot off its stone", early.detail
+    assert "foot FL" in early.detail and f"stone {jumps[3][0]} in stance 3" in early.detail
+    touchdown = 3 * check.gait.period
+    assert touchdown < early.duration_s <= touchdown + 0.1
+    executor = check.executor
+    try:
+        executor.stop_off_stone = False
+        late = check.check(gap, jumps, CentroidalADMM())
+    finally:
+        executor.stop_off_stone = True
+    assert not late.success and late.reason != "foot off its stone"
+    assert late.duration_s > early.duration_s
 
 
 def test_a_failed_run_leaves_nothing_behind(check: PhysicsCheck, terrain) -> None:
