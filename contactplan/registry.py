@@ -55,7 +55,7 @@ class Registry:
             path: the node's key in the run config, for error messages (default: the registry's kind).
             **deps: runtime dependencies (a robot, a model, ...), passed as keyword arguments.
         """
-        from contactplan.config import make_config
+        from contactplan.config import ConfigError, make_config
 
         path = path or self.kind
         params = _plain(cfg)
@@ -65,7 +65,13 @@ class Registry:
         builder = self.get(name)
         config = self._configs.get(name)
         if config is not None:
-            return builder(make_config(config, params, path=path), **deps)
+            built = make_config(config, params, path=path)
+            try:
+                return builder(built, **deps)
+            except ConfigError as err:  # a check of the builder's (a file's contents): the key in full
+                if err.key == path or err.key.startswith(f"{path}."):
+                    raise
+                raise err.under(path) from None
         params.pop("name")
         try:
             return builder(**params, **deps)

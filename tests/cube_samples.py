@@ -40,7 +40,7 @@ def synthetic_task(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
         "mode_ids": ids,
         "n_modes": lengths.astype(np.int16),
         "pose": np.concatenate([0.05 * rng.normal(size=(n, 3)), quat], axis=1).astype(np.float32),
-        "goal": (0.1 * rng.normal(size=(n, 6))).astype(np.float32),
+        "goal": (0.1 * rng.normal(size=(n, 18))).astype(np.float32),  # horizons 1, 4, 10
         "progress": progress.astype(np.float32),
         "legal": legal,
         "policy": policy,

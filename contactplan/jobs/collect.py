@@ -14,6 +14,7 @@ from omegaconf import DictConfig
 from contactplan.config import ConfigError, at_least, counts, make_config, require
 from contactplan.jobs.manipulation import build_components
 from contactplan.jobs.trials import Trial, TrialRunner, task_seed
+from contactplan.problems.cube.encoding import DEFAULT_GOAL_HORIZONS
 from contactplan.problems.cube.motion import check_primitives
 from contactplan.registry import JOBS
 
@@ -40,7 +41,9 @@ class CollectJobConfig:
     shard: int = 0  # this run does the tasks t with t % n_shards == shard
     n_shards: int = 1
     max_segments: int = 20  # the mode window a model sees (the encoder's max_segments)
-    goal_horizon: int = 1  # segments ahead of the intermediate goal lambda(t) (SPEC: one segment)
+    # segments ahead of each intermediate goal lambda_h(t), one twist each (SPEC: [1], one segment; a first
+    # static segment then sees no motion); the models' goal_dim is 6 per horizon
+    goal_horizon: list[int] = field(default_factory=lambda: list(DEFAULT_GOAL_HORIZONS))
     min_visits: int = 1  # a visited state with fewer visits is not a sample
     progress: bool = True
     objective: str | None = None  # the metric a sweep optimises (returned by the run)
@@ -48,7 +51,9 @@ class CollectJobConfig:
     def __post_init__(self) -> None:
         for i, group in enumerate(self.tasks):
             check_primitives(list(group), f"tasks.{i}")
-        counts(self, "n_shards", "max_segments", "goal_horizon", "min_visits")
+        counts(self, "n_shards", "max_segments", "min_visits")
+        ok = len(self.goal_horizon) >= 1 and all(isinstance(h, int) and h >= 1 for h in self.goal_horizon)
+        require(ok, "goal_horizon", f"must be a list of integers >= 1, got {list(self.goal_horizon)!r}")
         at_least(self, 0, "shard")
         ok = self.shard < self.n_shards
         require(ok, "shard", f"must be in [0, n_shards = {self.n_shards}), got {self.shard}")
@@ -161,7 +166,7 @@ def collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, flo
     if not cfg.method.searcher.get("keep_trace"):
         raise ConfigError("method.searcher.keep_trace", "must be true for job collect (it reads the tree)")
     comp = build_components(cfg)
-    encoder = CubeEncoder(max_segments=job.max_segments, goal_horizon=job.goal_horizon)
+    encoder = CubeEncoder(max_segments=job.max_segments, goal_horizon=tuple(job.goal_horizon))
     root = Path(job.dataset_dir)
     work = [
         Trial(f"{'+'.join(prims)}_t{t:05d}", {"task": "+".join(prims), "trial": t}, (g, list(prims)))
@@ -204,7 +209,7 @@ def collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, flo
             )
         if not samples:
             raise RuntimeError(f"task {trial.key}: the search visited no state (its root is terminal?)")
-        encoding = {"max_segments": job.max_segments, "goal_horizon": job.goal_horizon}
+        encoding = {"max_segments": job.max_segments, "goal_horizon": list(job.goal_horizon)}
         write_shard(root, name, samples, meta={**meta, "encoding": encoding})
         labels = samples["feasible"] if samples else np.zeros(0)
         return {

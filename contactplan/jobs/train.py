@@ -192,6 +192,14 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
     data.setup("fit")
     model = MODELS.build(job.model, path="job.model")
     model_name = str(job.model["name"])
+    goal_width = int(data.train_set.tensors["goal"].shape[1])
+    goal_dim = getattr(getattr(model, "config", None), "goal_dim", goal_width)
+    if goal_dim != goal_width:
+        raise ConfigError(
+            "job.model.goal_dim",
+            f"= {goal_dim} but the goals of {job.dataset_dir} are {goal_width} wide "
+            f"(its encoding: {data.encoding}); set job.model.goal_dim={goal_width}",
+        )
     if job.loss == "policy_value":
         objective: pl.LightningModule = PolicyValueObjective(
             model, lr=job.lr, weight_decay=job.weight_decay, value_weight=job.value_weight

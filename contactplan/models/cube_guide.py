@@ -51,14 +51,19 @@ class CubeGuideConfig:
     feasibility_checkpoint: str | None = None
     feasibility_threshold: float = 0.5
     max_segments: int | None = None
-    goal_horizon: int | None = None
+    goal_horizon: list[int] | None = None
     torch_threads: int = 1
 
     def __post_init__(self) -> None:
         counts(self, "torch_threads")
-        for key in ("max_segments", "goal_horizon"):
-            if getattr(self, key) is not None:
-                counts(self, key)
+        if self.max_segments is not None:
+            counts(self, "max_segments")
+        h = self.goal_horizon
+        if h is not None:
+            ok = isinstance(h, (list, tuple)) and len(h) >= 1
+            ok = ok and all(isinstance(v, int) and v >= 1 for v in h)
+            require(ok, "goal_horizon", f"must be a list of integers >= 1, got {h!r}")
+            object.__setattr__(self, "goal_horizon", list(h))
         positive(self, "feasibility_threshold")
         t = self.feasibility_threshold
         require(t <= 1, "feasibility_threshold", f"must be in (0, 1], got {t!r}")
@@ -112,11 +117,22 @@ class CubeGuide:
         self.cfg = cfg
         self.policy_value, self.feasibility = policy_value, feasibility
         self.threshold = float(cfg.feasibility_threshold)
-        enc = {"max_segments": 20, "goal_horizon": 1, **(encoding or {})}
-        for key in enc:
+        enc = dict(encoding or {})
+        for key in ("max_segments", "goal_horizon"):
             if getattr(cfg, key) is not None:
                 enc[key] = getattr(cfg, key)
-        self.encoder = _CachedEncoder(max_segments=enc["max_segments"], goal_horizon=enc["goal_horizon"])
+            require(key in enc, key, "is not recorded in the policy-value checkpoint: give it")
+        self.encoder = _CachedEncoder(
+            max_segments=int(enc["max_segments"]), goal_horizon=tuple(enc["goal_horizon"])
+        )
+        for key, net in (("policy_value_checkpoint", policy_value), ("feasibility_checkpoint", feasibility)):
+            width = getattr(getattr(net, "config", None), "goal_dim", None)
+            require(
+                net is None or width is None or width == self.encoder.goal_dim,
+                key,
+                f"holds a network of goal_dim = {width}, the encoder's goal_horizon "
+                f"{list(self.encoder.horizons)} gives {self.encoder.goal_dim}",
+            )
         self.stats = {"calls": 0, "states": 0, "gated": 0, "net_time_s": 0.0}
 
     def _batch(

@@ -7,8 +7,7 @@ from dataclasses import dataclass
 from contactplan.config import counts, one_of, require
 
 POSE_DIM = 7  # desired object pose [x, y, z, qx, qy, qz, qw]: m, unit quaternion
-GOAL_DIM = 6  # intermediate goal λ: a body twist, m then rad
-STATE_DIM = POSE_DIM + GOAL_DIM + 1  # [pose, goal, progress]
+TWIST_DIM = 6  # one intermediate goal λ_h: a body twist, m then rad
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -17,16 +16,19 @@ class CubeStateConfig:
 
     Attributes:
         n_modes: size of the contact-mode vocabulary (the policy's actions; 31 for 2 fingers, 5 surfaces).
+        goal_dim: width of the ``goal`` input, 6 per horizon of the encoder's ``goal_horizon`` (18: the three
+            horizons 1, 4, 10 of ``job=collect``'s default; SPEC's single horizon: 6).
         embed_dim: width of the mode-id embedding.
         rnn: ``gru`` or ``lstm``, run over the chosen modes, oldest first.
         rnn_hidden: hidden width of the recurrent network (its last hidden state encodes the sequence).
         rnn_layers: stacked recurrent layers.
-        mlp_widths: hidden widths of the MLP over [pose (7), goal (6), progress (1)]; empty: the 14 inputs.
+        mlp_widths: hidden widths of the MLP over [pose (7), goal (goal_dim), progress (1)]; empty: none.
         trunk_widths: hidden widths of the MLP over [sequence code, state code] before the heads (or none).
         dropout: dropout probability after each hidden layer (and between recurrent layers), in [0, 1).
     """
 
     n_modes: int = 31
+    goal_dim: int = 18
     embed_dim: int = 16
     rnn: str = "gru"
     rnn_hidden: int = 64
@@ -37,6 +39,9 @@ class CubeStateConfig:
 
     def __post_init__(self) -> None:
         counts(self, "n_modes", "embed_dim", "rnn_hidden", "rnn_layers")
+        ok = self.goal_dim >= TWIST_DIM and self.goal_dim % TWIST_DIM == 0
+        why = f"must be a positive multiple of {TWIST_DIM} (one twist per horizon), got {self.goal_dim}"
+        require(ok, "goal_dim", why)
         one_of(self, "rnn", ("gru", "lstm"))
         for key in ("mlp_widths", "trunk_widths"):
             widths = getattr(self, key)
@@ -46,3 +51,8 @@ class CubeStateConfig:
             require(ok, key, f"must be a list of integers >= 1, got {widths!r}")
             object.__setattr__(self, key, tuple(widths))  # OmegaConf gives lists; a frozen config hashes
         require(0.0 <= self.dropout < 1.0, "dropout", f"must be in [0, 1), got {self.dropout!r}")
+
+    @property
+    def state_dim(self) -> int:
+        """Width of the MLP's input [pose, goal, progress]."""
+        return POSE_DIM + self.goal_dim + 1

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from contactplan.models.cube_state_config import GOAL_DIM, STATE_DIM, CubeStateConfig
+from contactplan.models.cube_state_config import TWIST_DIM, CubeStateConfig
 
 PAD_MODE_ID = -1  # padding of ``mode_ids`` (contactplan.problems.cube.encoding.PAD_MODE_ID)
 
@@ -30,7 +30,7 @@ class CubeStateEncoder(nn.Module):
       padded with -1 (any value past ``n_modes`` of its row is ignored);
     - ``n_modes`` (B,) integer: valid entries per row, 0..S (0 at the root: the learned initial state);
     - ``pose`` (B, 7) float: desired object pose [x, y, z (m), qx, qy, qz, qw], world frame;
-    - ``goal`` (B, 6) float: intermediate goal, a body twist (m, rad);
+    - ``goal`` (B, goal_dim) float: intermediate goals, one body twist (m, rad) per horizon;
     - ``progress`` (B,) float: segments done / total, in [0, 1].
 
     The sequence code is the top recurrent layer's output at step ``n_modes - 1`` of each row (the output at
@@ -53,7 +53,7 @@ class CubeStateEncoder(nn.Module):
         self.is_lstm = cfg.rnn == "lstm"
         self.h0 = nn.Parameter(torch.zeros(cfg.rnn_layers, 1, cfg.rnn_hidden))
         self.c0 = nn.Parameter(torch.zeros(cfg.rnn_layers, 1, cfg.rnn_hidden)) if self.is_lstm else None
-        self.state_mlp, state_width = mlp(STATE_DIM, cfg.mlp_widths, cfg.dropout)
+        self.state_mlp, state_width = mlp(cfg.state_dim, cfg.mlp_widths, cfg.dropout)
         self.out_dim = cfg.rnn_hidden + state_width
 
     def forward(self, batch: dict[str, Tensor]) -> Tensor:
@@ -84,6 +84,7 @@ def random_batch(
     *,
     seq_len: int = 8,
     n_modes: int = 31,
+    goal_dim: int = 3 * TWIST_DIM,
     generator: torch.Generator | None = None,
 ) -> dict[str, Tensor]:
     """A random batch of the encoder's input shapes, with the cases a model must handle.
@@ -109,7 +110,7 @@ def random_batch(
         "mode_ids": ids,
         "n_modes": lengths,
         "pose": pose,
-        "goal": 0.1 * torch.randn(batch_size, GOAL_DIM, generator=g),
+        "goal": 0.1 * torch.randn(batch_size, goal_dim, generator=g),
         "progress": torch.rand(batch_size, generator=g),
         "legal": legal,
     }

@@ -16,7 +16,7 @@ class FeasibilityNet(nn.Module):
     """The feasibility classifier C_φ(s) of the cube search (paper sec. 3.2): logistic regression on the
     same state encoding as the policy-value network.
 
-    With the default config it has 11 105 trainable parameters (checked by
+    With the default config it has 11 489 trainable parameters (checked by
     ``tests/contracts/test_models.py``).
 
     Inputs: the batch dict of :class:`~contactplan.models.cube_state_encoder.CubeStateEncoder` (other keys,
@@ -45,4 +45,6 @@ class FeasibilityNet(nn.Module):
         self, batch_size: int = 4, *, generator: torch.Generator | None = None
     ) -> dict[str, Tensor]:
         """A random input batch (S = 8; row 0 at the root)."""
-        return random_batch(batch_size, n_modes=self.config.n_modes, generator=generator)
+        return random_batch(
+            batch_size, n_modes=self.config.n_modes, goal_dim=self.config.goal_dim, generator=generator
+        )

@@ -17,7 +17,7 @@ class PolicyValueNet(nn.Module):
 
     A recurrent encoding of the chosen contact modes, concatenated with an MLP encoding of [pose, goal,
     progress] (:class:`~contactplan.models.cube_state_encoder.CubeStateEncoder`), a trunk MLP, then two
-    heads. With the default config it has 42 080 trainable parameters (checked by
+    heads. With the default config it has 42 848 trainable parameters (checked by
     ``tests/contracts/test_models.py``).
 
     Inputs: the batch dict of ``CubeStateEncoder`` plus ``legal`` (B, n_modes) bool, the modes allowed next.
@@ -50,4 +50,6 @@ class PolicyValueNet(nn.Module):
         self, batch_size: int = 4, *, generator: torch.Generator | None = None
     ) -> dict[str, Tensor]:
         """A random input batch (S = 8; row 0 at the root, some illegal modes in every row)."""
-        return random_batch(batch_size, n_modes=self.config.n_modes, generator=generator)
+        return random_batch(
+            batch_size, n_modes=self.config.n_modes, goal_dim=self.config.goal_dim, generator=generator
+        )

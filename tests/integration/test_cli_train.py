@@ -26,7 +26,7 @@ def test_train_policy_value_writes_metrics_a_checkpoint_and_curves(tmp_path: Pat
 
     run = run_contactplan("job=train", f"job.dataset_dir={dataset}", *SMOKE, run_dir=tmp_path / "r")
     m = run.metrics
-    assert m["train/steps"] == 8.0 and m["train/epochs"] >= 2 and m["model/parameters"] == 42080.0
+    assert m["train/steps"] == 8.0 and m["train/epochs"] >= 2 and m["model/parameters"] == 42848.0
     for key in ("val/loss", "val/policy_kl", "val/value_mse", "val/top1", "train/loss"):
         assert key in m and m[key] == m[key], key  # present and not NaN
     model, meta = load_checkpoint(tmp_path / "r" / "checkpoints" / "policy_value.pt")
@@ -89,3 +89,16 @@ def test_a_multirun_over_learning_rates(tmp_path: Path, dataset: Path):
     assert not torch.equal(
         *(torch.load(p, weights_only=True)["state_dict"]["value_head.bias"] for p in checkpoints)
     )
+
+
+def test_a_model_whose_goal_width_is_not_the_datasets_is_refused_with_its_key(tmp_path: Path, dataset: Path):
+    run = run_contactplan(
+        "job=train",
+        f"job.dataset_dir={dataset}",
+        "job.model.goal_dim=6",
+        *SMOKE,
+        run_dir=tmp_path / "r",
+        check=False,
+    )
+    assert run.returncode != 0
+    assert "job.model.goal_dim = 6 but the goals of" in run.stderr and "18 wide" in run.stderr

@@ -222,3 +222,16 @@ def test_policy_target_round_trips_through_the_prior():
     illegal = MODES[int(np.flatnonzero(~x["legal"])[0])]
     with pytest.raises(ValueError, match="not legal"):
         policy_target({illegal: 3}, x["legal"])
+
+
+def test_several_goal_horizons_are_the_single_goals_side_by_side():
+    task = make_task(["SC", "L"], seed=4, contact_duration=3)
+    states = rollout(task, np.random.default_rng(3))
+    both = CubeEncoder(goal_horizon=(1, 4, 10)).encode_batch(task, states)
+    assert both["goal"].shape == (len(states), 18)
+    for j, h in enumerate((1, 4, 10)):
+        one = CubeEncoder(goal_horizon=h).encode_batch(task, states)
+        np.testing.assert_array_equal(both["goal"][:, 6 * j : 6 * j + 6], one["goal"])
+    # a first static segment sees no motion one segment ahead, but the horizons past it do
+    root = CubeEncoder(goal_horizon=(1, 4, 10)).encode(task, task.root())["goal"]
+    assert not root[:6].any() and np.abs(root[6:12]).max() > 0 and np.abs(root[12:]).max() > 0

@@ -30,15 +30,19 @@ SMALL = {"embed_dim": 4, "rnn_hidden": 8, "mlp_widths": [8], "trunk_widths": [8]
 plugins.load_all()
 
 
-def _save(tmp_path: Path, name: str, *, infeasible: bool = False) -> str:
+ENCODING = {"max_segments": 20, "goal_horizon": [1, 4, 10]}  # what job=train records from the dataset
+
+
+def _save(tmp_path: Path, name: str, *, infeasible: bool = False, encoding=ENCODING, **params) -> str:
     torch.manual_seed(0)
-    net = MODELS.get(name)(**SMALL)
+    net = MODELS.get(name)(**SMALL, **params)
     if infeasible:
         with torch.no_grad():
             net.head.weight.zero_()
             net.head.bias.fill_(-50.0)
-    path = tmp_path / f"{name}{'_no' if infeasible else ''}.pt"
-    save_checkpoint(path, model_name=name, model_config=dataclasses.asdict(net.config), model=net)
+    path = tmp_path / f"{name}{'_no' if infeasible else ''}{'_' if params or not encoding else ''}.pt"
+    meta = {"encoding": encoding} if encoding else None
+    save_checkpoint(path, model_name=name, model_config=dataclasses.asdict(net.config), model=net, meta=meta)
     return str(path)
 
 
@@ -108,6 +112,25 @@ def test_config_checks_name_their_keys(checkpoints, tmp_path):
     with pytest.raises(ConfigError, match=r"policy_value_checkpoint .*holds a FeasibilityNet"):
         guide(policy_value_checkpoint=checkpoints["feasibility"])
     assert CubeGuideConfig(policy_value_checkpoint=checkpoints["policy_value"]).feasibility_checkpoint is None
+
+
+def test_the_encoding_comes_from_the_checkpoint_and_must_match_the_networks(checkpoints, tmp_path):
+    g = guide(policy_value_checkpoint=checkpoints["policy_value"])
+    assert g.encoder.max_segments == 20 and g.encoder.horizons == (1, 4, 10) and g.encoder.goal_dim == 18
+    with pytest.raises(
+        ConfigError, match=r"^method\.model\.goal_horizon = \[1\] but .* goal_horizon = \[1, 4"
+    ):
+        guide(policy_value_checkpoint=checkpoints["policy_value"], goal_horizon=[1])
+    bare = _save(tmp_path, "policy_value", encoding=None)
+    with pytest.raises(ConfigError, match=r"^method\.model\.max_segments is not recorded"):
+        guide(policy_value_checkpoint=bare)
+    narrow = _save(
+        tmp_path, "policy_value", goal_dim=6, encoding={"max_segments": 20, "goal_horizon": [1, 4]}
+    )
+    with pytest.raises(
+        ConfigError, match=r"policy_value_checkpoint holds a network of goal_dim = 6, .* gives 12"
+    ):
+        guide(policy_value_checkpoint=narrow)
 
 
 class _Fake:

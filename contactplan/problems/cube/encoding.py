@@ -12,9 +12,12 @@ index 0..4 or FREE (-1). One sample (:meth:`CubeEncoder.encode`) holds:
 - ``n_modes`` () int16: how many rows of the window are valid (0 at the root, at most W);
 - ``pose`` (7,) float32: the desired object pose [x, y, z, qx, qy, qz, qw] (world frame, m, unit quaternion
   with qw >= 0) at the first step of the next segment (the last step of the motion at a terminal state);
-- ``goal`` (6,) float32: the intermediate goal λ(t) = q(t + h) ⊖ q(t) = log6(T(t)⁻¹ T(t + h)), the SE(3)
-  log of the desired pose h = ``goal_horizon`` segments later relative to ``pose``: a body twist in the frame
-  of ``pose``, translation first (m) then rotation (rad); t + h is clipped at the last step of the motion.
+- ``goal`` (6 H,) float32: the intermediate goals λ_h(t) = q(t + h) ⊖ q(t) = log6(T(t)⁻¹ T(t + h)), one per
+  horizon h of ``goal_horizon`` (H of them, in that order): the SE(3) log of the desired pose h segments
+  later relative to ``pose``, a body twist in the frame of ``pose``, translation first (m) then rotation
+  (rad); t + h is clipped at the last step of the motion. SPEC's goal is the one of h = 1 alone; a first
+  static segment of a primitive then sees a zero goal (the object rests), so longer horizons tell the
+  model which motion its contacts are made for.
   Both poses are taken at the first step of a segment (step k·d of segment k, the step whose dynamics its
   mode must balance). A primitive reaches its key pose at its last step, the last of its last segment, so
   with d > 1 the pose at the first step of that segment is still d − 1 steps short of it; from the first
@@ -41,6 +44,9 @@ N_SURFACES = 5
 MODES: tuple[Mode, ...] = all_modes(N_FINGERS, N_SURFACES)  # fixed order: itertools.product over -1..4
 N_MODES = 31
 assert len(MODES) == N_MODES
+#: One segment ahead (SPEC's goal), into the motion of the primitive (past its 3 static segments), one whole
+#: primitive ahead (static + moving segments: the next key pose from a primitive's first segment).
+DEFAULT_GOAL_HORIZONS = (1, 4, 10)
 PAD_SURFACE = -2  # padding in ``modes`` (FREE = -1 is a real value)
 PAD_MODE_ID = -1  # padding in ``mode_ids``
 
@@ -157,19 +163,30 @@ class CubeEncoder:
     Args:
         max_segments: W, the longest window of chosen modes a model sees; a state with more segments keeps
             its last W modes.
-        goal_horizon: h (segments) of the intermediate goal λ(t) = q(t + h) ⊖ q(t); SPEC: one segment ahead.
+        goal_horizon: h (segments) of the intermediate goal λ(t) = q(t + h) ⊖ q(t), or a tuple of horizons
+            (one goal each, concatenated); SPEC: one segment ahead; default :data:`DEFAULT_GOAL_HORIZONS`.
 
     See the module docstring for each field, its frame and units; :meth:`fields` lists dtypes and shapes.
     """
 
     max_segments: int = 20
-    goal_horizon: int = 1
+    goal_horizon: int | tuple[int, ...] = DEFAULT_GOAL_HORIZONS
 
     def __post_init__(self) -> None:
-        for key in ("max_segments", "goal_horizon"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
-                raise ValueError(f"{key} must be an integer >= 1, got {value!r}")
+        h = self.goal_horizon
+        horizons = tuple(h) if isinstance(h, (list, tuple)) else (h,)
+        for key, values in (("max_segments", (self.max_segments,)), ("goal_horizon", horizons)):
+            for value in values:
+                if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                    raise ValueError(f"{key} must be an integer >= 1 (or a list of them), got {value!r}")
+        if not horizons:
+            raise ValueError("goal_horizon must name at least one horizon")
+        object.__setattr__(self, "horizons", tuple(int(v) for v in horizons))
+
+    @property
+    def goal_dim(self) -> int:
+        """Width of the ``goal`` field: 6 per horizon."""
+        return 6 * len(self.horizons)  # type: ignore[attr-defined]
 
     # --------------------------------------------------------------- layout
     def fields(self) -> dict[str, tuple[np.dtype, tuple[int, ...]]]:
@@ -180,29 +197,30 @@ class CubeEncoder:
             "mode_ids": (np.dtype(np.int16), (W,)),
             "n_modes": (np.dtype(np.int16), ()),
             "pose": (np.dtype(np.float32), (7,)),
-            "goal": (np.dtype(np.float32), (6,)),
+            "goal": (np.dtype(np.float32), (self.goal_dim,)),
             "progress": (np.dtype(np.float32), ()),
             "legal": (np.dtype(bool), (N_MODES,)),
         }
 
     # --------------------------------------------------------------- per task
     def segment_poses(self, task: Any) -> tuple[np.ndarray, np.ndarray]:
-        """The ``pose`` (S + 1, 7) and ``goal`` (S + 1, 6) of a state with 0..S chosen modes (S segments).
+        """The ``pose`` (S + 1, 7) and ``goal`` (S + 1, 6 H) of a state with 0..S chosen modes (S segments).
 
-        Row k: the desired pose at step min(k·d, T − 1) (world frame) and log6(T(t)⁻¹ T(t')) with
-        t' = min((k + h)·d, T − 1), the body twist [v (m), ω (rad)] in the frame of that pose.
+        Row k: the desired pose at step min(k·d, T − 1) (world frame) and, per horizon h, log6(T(t)⁻¹ T(t'))
+        with t' = min((k + h)·d, T − 1), the body twist [v (m), ω (rad)] in the frame of that pose.
         """
         tr = task.trajectory
         d, n_steps, n_seg = tr.contact_duration, tr.n_steps, task.n_segments
         k = np.arange(n_seg + 1)
         t_now = np.minimum(k * d, n_steps - 1)
-        t_goal = np.minimum((k + self.goal_horizon) * d, n_steps - 1)
+        t_goals = [np.minimum((k + h) * d, n_steps - 1) for h in self.horizons]  # type: ignore[attr-defined]
         poses = np.asarray(tr.pose, dtype=np.float64)
-        mats = {t: pose_to_matrix(poses[t]) for t in np.unique(np.concatenate([t_now, t_goal]))}
-        goals = np.zeros((n_seg + 1, 6))
-        for row, (a, b) in enumerate(zip(t_now, t_goal, strict=True)):
-            if a != b and not np.array_equal(poses[a], poses[b]):
-                goals[row] = log6(np.linalg.inv(mats[a]) @ mats[b])
+        mats = {t: pose_to_matrix(poses[t]) for t in np.unique(np.concatenate([t_now, *t_goals]))}
+        goals = np.zeros((n_seg + 1, self.goal_dim))
+        for j, t_goal in enumerate(t_goals):
+            for row, (a, b) in enumerate(zip(t_now, t_goal, strict=True)):
+                if a != b and not np.array_equal(poses[a], poses[b]):
+                    goals[row, 6 * j : 6 * j + 6] = log6(np.linalg.inv(mats[a]) @ mats[b])
         return poses[t_now], goals
 
     def _check_task(self, task: Any) -> None:
