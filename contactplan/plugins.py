@@ -41,6 +41,7 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.jobs.gather",
     "contactplan.jobs.collect",
     "contactplan.jobs.train",
+    "contactplan.jobs.manip_execute",
 ]
 
 

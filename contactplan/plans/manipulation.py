@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from contactplan.plans.io import plain
+from contactplan.plans.io import OptionalKey, plain
 from contactplan.plans.parse import Malformed, as_array, vec3
 
 __all__ = [
@@ -72,7 +72,15 @@ REQUIRED_KEYS: dict[str, Any] = {
         "solve_time_s": None,
         "planner": None,
     },
+    # optional: the physics runs of the plan, one entry per simulator and execution mode
+    "execution": OptionalKey(
+        [{"simulator": None, "mode": None, "dt": None, "success": None, "object": None}]
+    ),
 }
+EXECUTION_MODES = ("open_loop", "closed_loop")
+OBJECT_GAP_S = 0.02  # page: execution[].object sampled at 50 Hz or faster
+EXEC_POSITION_TOL_M = 0.01  # page: a successful run ends within 1 cm ...
+EXEC_ORIENTATION_TOL_DEG = 10.0  # ... and 10 deg of the goal pose (unless the run records its own bounds)
 
 
 # --------------------------------------------------------------------------------------------------------
@@ -560,6 +568,8 @@ def check_manipulation_plan(
             else:
                 out.append(f"{where}: [env mode] mode must be 'stick' or 'slide', got {mode!r}")
 
+    _execution_checks(plan, out)
+
     # Residuals.
     e_f, e_t = _residuals(m, strict=False)
     if e_f.mean() > force_tol:
@@ -576,6 +586,61 @@ def check_manipulation_plan(
             f"{e_t[worst]:.6g} N·m)"
         )
     return out
+
+
+def _execution_checks(plan: dict, out: list[str]) -> None:
+    """The rules of the optional ``execution`` list (docs/manipulation_plan.md, "Execution")."""
+    runs = plan.get("execution")
+    if runs is None:
+        return
+    if not isinstance(runs, list):
+        out.append("execution: [execution] must be a list of runs")
+        return
+    try:
+        goal = as_array(plan["task"]["goal_pose"], (7,), "task.goal_pose")
+    except (Malformed, KeyError, TypeError):
+        return
+    seen = set()
+    for j, run in enumerate(runs):
+        where = f"execution[{j}]"
+        if not isinstance(run, dict):
+            out.append(f"{where}: [execution] not an object")
+            continue
+        mode, sim = run.get("mode"), run.get("simulator")
+        if mode not in EXECUTION_MODES:
+            out.append(f"{where}: [execution mode] mode must be one of {list(EXECUTION_MODES)}, got {mode!r}")
+        if (sim, mode) in seen:
+            out.append(f"{where}: [execution] a second run of simulator {sim!r} in mode {mode!r}")
+        seen.add((sim, mode))
+        dt = run.get("dt")
+        if isinstance(dt, bool) or not isinstance(dt, (int, float)) or not dt > 0:
+            out.append(f"{where}: [execution] dt must be a positive number (s), got {dt!r}")
+        try:
+            obj = as_array(run.get("object"), (-1, 8), f"{where}.object")
+        except Malformed as err:
+            out.append(f"{where}: {err}")
+            continue
+        if obj.shape[0] > 1 and np.any(np.diff(obj[:, 0]) <= 0):
+            out.append(f"{where}: [object rate] object sample times must increase")
+        if obj.shape[0] > 1 and np.any(np.diff(obj[:, 0]) > OBJECT_GAP_S + 1e-9):
+            out.append(
+                f"{where}: [object rate] object sample gaps exceed 0.02 s (sampled at 50 Hz or faster)"
+            )
+        if run.get("success") is True:
+            if obj.shape[0] == 0:
+                out.append(f"{where}: [execution goal] a successful run has no object samples")
+                continue
+            pos_tol = run.get("position_tol", EXEC_POSITION_TOL_M)
+            ori_tol = run.get("orientation_tol_deg", EXEC_ORIENTATION_TOL_DEG)
+            last = obj[-1, 1:]
+            dist = float(np.linalg.norm(last[:3] - goal[:3]))
+            rel = _quat_to_rot(goal[3:]).T @ _quat_to_rot(last[3:])
+            angle = float(np.degrees(np.arccos(np.clip((np.trace(rel) - 1.0) / 2.0, -1.0, 1.0))))
+            if dist > pos_tol + 1e-9 or angle > ori_tol + 1e-9:
+                out.append(
+                    f"{where}: [execution goal] success, but the last object sample is {dist * 100:.2f} cm "
+                    f"and {angle:.2f} deg from the goal pose (bounds {pos_tol * 100:g} cm, {ori_tol:g} deg)"
+                )
 
 
 def is_feasible_plan(plan: dict, *, force_tol: float, torque_tol: float) -> bool:

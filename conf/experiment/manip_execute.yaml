@@ -1,0 +1,16 @@
+# @package _global_
+# Paper sec. 5.3: plans of the single primitives (T = 10, d = 1, MCTS^U, budget 100) executed with the eq. 3
+# impedance controller in PyBullet and MuJoCo, open loop (the paper's) and closed loop.
+#   python -m contactplan +experiment=manip_execute trials=10 [seed=1] [job.modes=[closed_loop]]
+defaults:
+  - override /job: manip_execute
+name: manip_execute
+trials: 10
+problem:
+  contact_duration: 1
+job:
+  tasks: [[S], [SC], [R], [L], [P]]
+method:
+  searcher:
+    budget: 100
+    time_limit_s: 60.0      # s, safety net
