@@ -249,8 +249,9 @@ def desired_object(plan: ExecutionPlan, k: int, u: float, moving: bool) -> tuple
 
 # ------------------------------------------------------------------------------------------------ motions
 def _box_sdf(p: np.ndarray, half: np.ndarray) -> float:
-    d = np.abs(p) - half
-    return float(np.linalg.norm(np.maximum(d, 0.0)) + min(d.max(), 0.0))
+    dx, dy, dz = abs(p[0]) - half[0], abs(p[1]) - half[1], abs(p[2]) - half[2]
+    outside = math.sqrt(max(dx, 0.0) ** 2 + max(dy, 0.0) ** 2 + max(dz, 0.0) ** 2)
+    return outside + min(max(dx, dy, dz), 0.0)
 
 
 def push_out(p: np.ndarray, half: np.ndarray, distance: float) -> np.ndarray:
@@ -260,7 +261,7 @@ def push_out(p: np.ndarray, half: np.ndarray, distance: float) -> np.ndarray:
     norm = float(np.linalg.norm(p))
     direction = p / norm if norm > 1e-9 else np.array([0.0, 0.0, 1.0])
     lo, hi = 0.0, float(np.linalg.norm(half)) + distance + 1.0
-    for _ in range(40):
+    for _ in range(24):  # 1 m / 2^24: well below a micrometre
         mid = 0.5 * (lo + hi)
         if _box_sdf(direction * mid, half) < distance:
             lo = mid
@@ -511,7 +512,8 @@ class PlanExecutor:
             # the references follow the desired object in both modes (the fingertip springs then pull the
             # cube along its plan); the closed loop corrects the forces from the measured state
             p_x, R_x, v_x, w_x = p_d, R_d, v_d, w_d
-            tips, tip_vel, _ = self.controller.tip_state(st.q, st.dq)
+            tip_state = self.controller.tip_state(st.q, st.dq)
+            tips = tip_state[0]
             r_c, rdot_c, f_c = zeros.copy(), zeros.copy(), zeros.copy()
             in_contact: list[int] = []
             ks = max(k, 0)
@@ -555,7 +557,7 @@ class PlanExecutor:
                 motion = motions[i][win]
                 h = 1e-3
                 p_obj = motion.position(t)
-                dp = (motion.position(t + h) - motion.position(t - h)) / (2 * h)
+                dp = (motion.position(t + h) - p_obj) / h
                 lever = R_x @ p_obj
                 r_c[i] = p_x + lever
                 rdot_c[i] = v_x + np.cross(w_x, lever) + R_x @ dp
@@ -574,7 +576,7 @@ class PlanExecutor:
                 normals = np.array([R_m @ plan.normals[plan.surfaces[ks, i]] for i in in_contact])
                 tangents = np.array([plan.tangents[plan.surfaces[ks, i]] @ R_m.T for i in in_contact])
                 f_c[in_contact] = dist.solve(levers, normals, tangents, wrench, f_ref)
-            tau = self.controller.torques(st.q, st.dq, r_c, rdot_c, f_c)
+            tau = self.controller.torques(st.q, st.dq, r_c, rdot_c, f_c, tip_state=tip_state)
             peak_tau = max(peak_tau, float(np.abs(tau).max()))
 
             # measurements

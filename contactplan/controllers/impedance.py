@@ -74,6 +74,8 @@ class ImpedanceController:
         r_c: np.ndarray,
         rdot_c: np.ndarray,
         f_c: np.ndarray,
+        *,
+        tip_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
     ) -> np.ndarray:
         """Joint torques of eq. 3 for both fingers.
 
@@ -82,6 +84,7 @@ class ImpedanceController:
             r_c: (2, 3) desired tip positions, world frame, m.
             rdot_c: (2, 3) desired tip velocities, world frame, m/s.
             f_c: (2, 3) feed-forward forces of the tips on the object, world frame, N (zero when free).
+            tip_state: ``tip_state(q, dq)`` when the caller already has it (saves recomputing it).
 
         Returns:
             (2, 3) joint torques, N.m.
@@ -95,7 +98,7 @@ class ImpedanceController:
             if a.shape != (2, 3) or not np.all(np.isfinite(a)):
                 raise ValueError(f"{name} must be a finite (2, 3) array, got shape {a.shape}")
         q = np.asarray(q, dtype=float)
-        tips, vels, jacs = self.tip_state(q, dq)
+        tips, vels, jacs = self.tip_state(q, dq) if tip_state is None else tip_state
         force = (np.asarray(r_c) - tips) @ self.K.T + (np.asarray(rdot_c) - vels) @ self.D.T + np.asarray(f_c)
         tau = np.einsum("fij,fi->fj", jacs, force)  # J^T F per finger
         if self.cfg.gravity_compensation:

@@ -34,7 +34,7 @@ class WrenchDistributionConfig:
     facets: int = 16  # sides of the inscribed friction pyramid
     min_normal_force: float = 0.3  # N, each finger in contact keeps pushing at least this
     max_force: float = 10.0  # N, bound per force component (the planner's)
-    regularisation: float = 0.05  # weight of |f - f_plan|^2 against the wrench error
+    regularisation: float = 1e-3  # weight of |f - f_plan|^2 against the wrench error (N^2 per N^2)
     torque_weight: float = 400.0  # weight of torque errors (N.m)^2 against force errors N^2 (1 / (5 cm)^2)
 
     def __post_init__(self) -> None:
