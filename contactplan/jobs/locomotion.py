@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import time
 from dataclasses import dataclass
@@ -62,12 +63,39 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
     ``valid`` is written under ``rejected/`` by the jobs, never with the plans.
     """
     t0 = time.perf_counter()
-    result = comp.searcher.search(task, comp.solver, rng=rng)
+    # The stance graph (built once per map, in a few tens of ms) says first whether any plan can reach
+    # the goal within the horizon: a map that no plan can solve is reported at once, with the reason.
+    why = task.unreachable_reason()
+    before = time.perf_counter() - t0
+    if why:
+        row = {
+            "seed": task.terrain.seed,
+            "status": "unreachable",
+            "stopped_by": "unreachable",
+            "time_s": before,
+            "checks": 0,
+            "iterations": 0,
+            "check_time_s": 0.0,
+            **_time_split(task.timing, before),
+            **_check_counts(task),
+            "found": False,
+            "success": False,
+            "exec_success": None,
+            "valid": False,
+            "jumps": 0,
+            "reason": f"unreachable: {why}",
+            "total_time_s": before,
+        }
+        log.info("map seed %s is unreachable: %s", task.terrain.seed, why)
+        return row, {}
+    result = _search_widening(task, comp, rng)
     row: dict[str, Any] = {
         "seed": task.terrain.seed,
         **search_columns(result),
     }
-    row.update(_time_split(task.timing, result.time_s))
+    row["time_s"] = result.time_s + before  # the reachability test is part of the time to a plan
+    row.update(_time_split(task.timing, row["time_s"]))
+    row.update(_check_counts(task))
     ev = result.evaluation
     if result.state is None or ev is None or not task.at_goal(result.state):
         row.update(
@@ -139,6 +167,40 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
     return row, plan
 
 
+def _search_widening(task: Any, comp: LocomotionComponents, rng: np.random.Generator) -> Any:
+    """Search ``task``; when the search checked every plan within the horizon and none passed, widen the
+    horizon by one jump (``task.widen_horizon``) and search again on what is left of the budget (a plan
+    checked before is not checked again). Returns one ``SearchResult`` over all the rounds."""
+    searcher = comp.searcher
+    budget = getattr(searcher, "budget", None)
+    checks, iterations, elapsed, rounds, check_time = 0, 0, 0.0, 0, 0.0
+    try:
+        while True:
+            result = searcher.search(task, comp.solver, rng=rng)
+            rounds += 1
+            checks += result.n_checks
+            iterations += result.n_iterations
+            elapsed += result.time_s
+            check_time += result.stats.get("check_time_s", 0.0)
+            if result.status == "found" or result.stopped_by != "exhausted":
+                break
+            if budget is not None and checks >= budget or not task.widen_horizon():
+                break
+            log.info(
+                "every plan of %d jumps checked (%d checks), none executes: up to %d jumps",
+                task.horizon() - 1,
+                checks,
+                task.horizon(),
+            )
+            if budget is not None:
+                searcher.budget = budget - checks
+    finally:
+        if budget is not None:
+            searcher.budget = budget
+    stats = {**result.stats, "rounds": float(rounds), "check_time_s": check_time}
+    return dataclasses.replace(result, n_checks=checks, n_iterations=iterations, time_s=elapsed, stats=stats)
+
+
 TIMING_COLUMNS = [
     "setting",
     "time_median_s",
@@ -148,22 +210,73 @@ TIMING_COLUMNS = [
     "mpc_s",
     "wbc_s",
     "mpc_ms_per_solve",
+    "reach_s",
+    "gate_s",
+    "physics_s",
+    "physics_rtf",
+]
+
+#: per map, how the gate's verdicts compare with the checker's (gate / checker: pass, fail, not run)
+CHECK_COUNT_COLUMNS = [
+    "gate_pass_check_pass",
+    "gate_pass_check_fail",
+    "gate_fail_check_pass",
+    "gate_fail_check_fail",
+    "gate_fail_check_not_run",
 ]
 
 
 def _time_split(timing: dict[str, float], total: float) -> dict[str, float]:
     """Where one search's time went, s: the tree (selection, rollouts, backups), the pruning of expansions,
-    and inside the physics checks the simulator steps, the MPC solves and the whole-body controller."""
+    the stance graph (``reach_s``), the gate, and inside the checks (``physics_s``) the simulator steps,
+    the MPC solves and the whole-body controller; ``physics_rtf``: simulated s per wall s of the checks,
+    where the checker reports the simulated time."""
     check = timing.get("checker_s", 0.0)
     replans = timing.get("checker_replans", 0.0)
+    simulated = timing.get("simulated_s", timing.get("checker_simulated_s"))
+    other = check + timing.get("pruning_s", 0.0) + timing.get("reach_s", 0.0) + timing.get("gate_s", 0.0)
     return {
-        "tree_s": total - check - timing.get("pruning_s", 0.0),
+        "tree_s": total - other,
         "pruning_s": timing.get("pruning_s", 0.0),
         "sim_s": timing.get("checker_sim_s", 0.0),
         "mpc_s": timing.get("checker_mpc_s", 0.0),
         "wbc_s": timing.get("checker_wbc_s", 0.0),
         "mpc_ms_per_solve": 1e3 * timing.get("checker_mpc_s", 0.0) / replans if replans else float("nan"),
+        "reach_s": timing.get("reach_s", 0.0),
+        "gate_s": timing.get("gate_s", 0.0),
+        "physics_s": check,
+        "physics_rtf": simulated / check if simulated is not None and check > 0 else float("nan"),
     }
+
+
+def _check_counts(task: Any) -> dict[str, int]:
+    """The row's counts of checked plans: by the checker (``physics_checks``), rejected by the gate, and
+    the gate's verdicts against the checker's (:data:`CHECK_COUNT_COLUMNS`)."""
+    out = dict.fromkeys(CHECK_COUNT_COLUMNS, 0)
+    for entry in task.check_log:
+        gate, ok = entry["gate"], entry["feasible"]
+        if gate is None:
+            continue
+        check = "not_run" if ok is None else ("pass" if ok else "fail")
+        out[f"gate_{'pass' if gate else 'fail'}_check_{check}"] += 1
+    out["physics_checks"] = sum(e["feasible"] is not None for e in task.check_log)
+    out["gate_rejected"] = sum(e["gate"] is False for e in task.check_log)
+    return out
+
+
+def audit_gate(task: Any, comp: LocomotionComponents, n: int) -> dict[str, int]:
+    """Run the checker on up to ``n`` plans of ``task`` that the gate rejected (after the search, outside
+    its time) so that the gate's false rejections are counted; returns the updated check counts."""
+    audited = 0
+    for entry in task.check_log:
+        if audited >= n:
+            break
+        if entry["gate"] is False and entry["feasible"] is None:
+            result = comp.checker.check(task.terrain, entry["jumps"], comp.solver)
+            entry.update(feasible=bool(result.feasible), reason=getattr(result, "reason", ""), audit=True)
+            audited += 1
+    counts = _check_counts(task)
+    return {"gate_audited": audited, **{k: counts[k] for k in CHECK_COUNT_COLUMNS}}
 
 
 def _whole_plan_centroidal(comp: LocomotionComponents, task: Any, jumps: list) -> dict:

@@ -10,8 +10,14 @@ from typing import Any, ClassVar
 import numpy as np
 from omegaconf import DictConfig
 
-from contactplan.config import make_config, require
-from contactplan.jobs.locomotion import TIMING_COLUMNS, build_locomotion, plan_stones_task
+from contactplan.config import at_least, make_config, require
+from contactplan.jobs.locomotion import (
+    CHECK_COUNT_COLUMNS,
+    TIMING_COLUMNS,
+    audit_gate,
+    build_locomotion,
+    plan_stones_task,
+)
 from contactplan.jobs.stones_plan import PLAN_COLUMNS, plan_folder
 from contactplan.jobs.trials import Trial, TrialRunner, log_tables, task_seed, write_table
 from contactplan.plans import save_plan
@@ -31,7 +37,11 @@ SUMMARY_COLUMNS = [
     "checks_worst",
     "jumps_median",
     "peak_torque_worst_Nm",
+    "unreachable",
+    "time_p95_s",
+    "time_limit_no_checks",
 ]
+GATE_COLUMNS = ["setting", *CHECK_COUNT_COLUMNS, "gate_agreement", "gate_precision"]
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -48,9 +58,13 @@ class StonesBenchmarkJobConfig:
         }
     )
     objective: str | None = None  # the metric a sweep optimises (returned by the run)
+    # plans per map that the gate rejected and that are then run in physics too, after the search and
+    # outside its time, so that the gate's confusion matrix counts its false rejections
+    gate_audit: int = 2
 
     def __post_init__(self) -> None:
         require(bool(self.settings), "settings", "is empty: map setting names to problem overrides")
+        at_least(self, 0, "gate_audit")
 
 
 @JOBS.register("stones_benchmark", config=StonesBenchmarkJobConfig)
@@ -78,6 +92,8 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
         seq = task_seed(cfg.seed, g, t)
         task = comp.problem.sample_task(np.random.default_rng(seq), seed=int(seq.generate_state(1)[0]))
         row, plan = plan_stones_task(task, comp, np.random.default_rng(task_seed(cfg.seed, 1000 + g, t)))
+        if job.gate_audit:
+            row.update(audit_gate(task, comp, job.gate_audit))
         row["plan_file"] = ""
         if plan:
             rel = Path(plan_folder(row)) / setting / f"trial_{t:03d}.json"
@@ -108,17 +124,38 @@ def stones_benchmark_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict
     md = write_table(summary, SUMMARY_COLUMNS, run_dir / "summary")
     timing = [_timing_summary(name, [r for r in rows if r["setting"] == name]) for name in settings]
     write_table(timing, TIMING_COLUMNS, run_dir / "timing")
+    gate = [_gate_summary(name, [r for r in rows if r["setting"] == name]) for name in settings]
+    gate_md = write_table(gate, GATE_COLUMNS, run_dir / "gate")
+    metrics.update(
+        {f"{g['setting']}/gate_agreement": float(g["gate_agreement"]) for g in gate},
+    )
     log.info("summary\n%s", md)
+    log.info("gate (centroidal ADMM + leg reach) against the checker, plans counted\n%s", gate_md)
     log_tables(
         logger,
         "stones_benchmark",
         [
             ("summary", SUMMARY_COLUMNS, summary),
             ("timing", TIMING_COLUMNS, timing),
+            ("gate", GATE_COLUMNS, gate),
             ("trials", TRIAL_COLUMNS, rows),
         ],
     )
     return {k: v for k, v in metrics.items() if np.isfinite(v)}
+
+
+def _gate_summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """The gate's confusion matrix against the checker over every checked plan of a setting (audited
+    rejections included); agreement over the plans both judged, precision = P(check pass | gate pass)."""
+    out: dict[str, Any] = {"setting": setting}
+    for key in CHECK_COUNT_COLUMNS:
+        out[key] = int(sum(int(r.get(key, 0) or 0) for r in rows))
+    both = sum(out[k] for k in CHECK_COUNT_COLUMNS if not k.endswith("not_run"))
+    agree = out["gate_pass_check_pass"] + out["gate_fail_check_fail"]
+    passed = out["gate_pass_check_pass"] + out["gate_pass_check_fail"]
+    out["gate_agreement"] = agree / both if both else float("nan")
+    out["gate_precision"] = out["gate_pass_check_pass"] / passed if passed else float("nan")
+    return out
 
 
 def _timing_summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -147,4 +184,8 @@ def _summary(setting: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
         "checks_worst": float(checks.max()),
         "jumps_median": float(np.median([r["jumps"] for r in ok])) if ok else float("nan"),
         "peak_torque_worst_Nm": float(max((r.get("peak_torque_Nm", np.nan) for r in ok), default=np.nan)),
+        "unreachable": sum(r["status"] == "unreachable" for r in rows),
+        "time_p95_s": float(np.percentile(times, 95)),
+        # the failure this benchmark must never show: a search that ran out of time without one check
+        "time_limit_no_checks": sum(r["stopped_by"] == "time_limit" and not r["checks"] for r in rows),
     }

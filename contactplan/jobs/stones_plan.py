@@ -33,6 +33,8 @@ PLAN_COLUMNS = [
     "valid",
     "time_s",
     "checks",
+    "physics_checks",
+    "gate_rejected",
     "stopped_by",
     "jumps",
     "reason",

@@ -51,7 +51,7 @@ def test_a_map_file_is_planned_on_and_a_damaged_one_is_refused(tmp_path: Path):
     assert bad.returncode == 1 and "radius" in bad.stderr and "bad.json" in bad.stderr
 
 
-def test_an_unreachable_goal_is_no_plan(tmp_path: Path):
+def test_an_unreachable_goal_is_reported_unreachable(tmp_path: Path):
     # A whole row of stones removed between the start (front feet on row 5) and a goal two rows ahead:
     # no foot reaches across 0.38 m, so no plan exists.
     terrain = generate_terrain(rng=np.random.default_rng(0), n_removed=0)
@@ -68,7 +68,10 @@ def test_an_unreachable_goal_is_no_plan(tmp_path: Path):
     )
     assert run.metrics["plan/found"] == 0.0 and run.metrics["plan/dynamic_checks"] == 0.0
     assert not (tmp_path / "r" / "plans" / "plan.json").exists()
-    assert "no_plan" in (tmp_path / "r" / "plan.md").read_text()
+    # reported at once, with the reason (the stance graph), before any search
+    table = (tmp_path / "r" / "plan.md").read_text()
+    assert "unreachable" in table and "foot FL cannot reach its goal stone" in table
+    assert run.metrics["plan/solve_time_s"] < 5.0
 
 
 def test_stones_benchmark_writes_tables_per_setting(tmp_path: Path):
@@ -86,6 +89,9 @@ def test_stones_benchmark_writes_tables_per_setting(tmp_path: Path):
     assert all(r["success"] and r["plan_file"].startswith("plans") for r in rows)
     assert "success_rate" in (tmp_path / "r" / "summary.md").read_text()
     assert "mpc_ms_per_solve" in (tmp_path / "r" / "timing.md").read_text()
+    assert "reach_s" in (tmp_path / "r" / "timing.md").read_text()
+    assert "unreachable" in (tmp_path / "r" / "summary.md").read_text()
+    assert "gate_agreement" in (tmp_path / "r" / "gate.md").read_text()  # no gate before this checker
     assert all(r["tree_s"] >= 0 and r["pruning_s"] > 0 for r in rows)
 
 

@@ -40,8 +40,12 @@ class StepChecker:
 
 
 def _task(seed=0, **kwargs):
-    """A task with SPEC.md's pruning alone unless ``stance_tolerance`` is given (the rules under test)."""
+    """A task with SPEC.md's pruning alone unless ``stance_tolerance`` is given (the rules under test);
+    without the shape rule there is no stance graph: eq. 2's distance and no reachability pruning."""
     kwargs.setdefault("stance_tolerance", None)
+    if kwargs["stance_tolerance"] is None:
+        kwargs.setdefault("reward", "euclidean")
+        kwargs.setdefault("prune_unreachable", False)
     return SteppingStonesProblem(**kwargs).sample_task(np.random.default_rng(seed), seed=seed)
 
 
@@ -277,9 +281,9 @@ def test_max_backup_finds_a_plan_that_needs_a_detour():
     # round; about 170 stances per node. Max backup finds it in a few thousand iterations (the mean backup
     # had found nothing after 100 000: it goes breadth first on such wide trees).
     seq = np.random.SeedSequence([0, 0, 2])
-    task = SteppingStonesProblem(checker=StepChecker(bound=0.3), stance_tolerance=None).sample_task(
-        np.random.default_rng(seq), seed=int(seq.generate_state(1)[0])
-    )
+    task = SteppingStonesProblem(
+        checker=StepChecker(bound=0.3), stance_tolerance=None, reward="euclidean", prune_unreachable=False
+    ).sample_task(np.random.default_rng(seq), seed=int(seq.generate_state(1)[0]))
     near = {task.terrain.goal[3] + 1, task.terrain.goal[3] + 9}  # the +y and +x neighbours of the HR goal
     assert near <= set(task.terrain.removed.tolist())
     search = MCTS(

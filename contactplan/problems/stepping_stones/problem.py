@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import logging
 import math
 import os
@@ -14,6 +15,7 @@ import numpy as np
 
 from contactplan.config import at_least, configure, one_of, positive, require
 from contactplan.problems.base import Evaluation
+from contactplan.problems.stepping_stones.reach import StanceGraph, unreachable_reason
 from contactplan.problems.stepping_stones.terrain import (
     TERRAIN_KEYS,
     Stance,
@@ -33,6 +35,8 @@ __all__ = ["SteppingStonesProblem", "SteppingStonesTask", "plan_json", "shaping"
 
 State = tuple[Stance, ...]
 TERMINAL_REWARDS = ("binary", "shaped")
+REWARDS = ("graph", "euclidean")  # the goal distance of the ranking and the shaped reward
+GATES = ("off", "enforce", "audit")
 _ELLIPSE_SLACK = 1e-9  # a stone exactly on an ellipse (alpha = 0 grids) counts as inside
 
 
@@ -63,12 +67,24 @@ class SteppingStonesTask:
     start_repeats: int
     reward_weight: float
     terminal_reward: str
+    reward: str = "graph"
+    prune_unreachable: bool = True
+    jump_cost: float = 0.0
+    max_extra_jumps: int | None = None
+    graph_scale: str = "start"
+    gate: str = "off"
     checker: Any = None
     robot: Any = None
+    gate_checker: Any = None
     timing: dict[str, float] = field(default_factory=dict, repr=False)
     checks_run: int = field(default=0, repr=False)  # dynamic checks so far (for the progress log)
+    #: one entry per checked plan: jumps, the gate's verdict (None: no gate) and the checker's (None: not run)
+    check_log: list[dict[str, Any]] = field(default_factory=list, repr=False)
     _successors: dict[Stance, tuple[Stance, ...]] = field(default_factory=dict, repr=False)
+    _hops: dict[Stance, np.ndarray] = field(default_factory=dict, repr=False)
     _rewards: dict[Stance, float] = field(default_factory=dict, repr=False)
+    _graph: StanceGraph | None = field(default=None, repr=False)
+    _evaluated: dict[tuple[Stance, ...], Evaluation] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         ter = self.terrain
@@ -98,26 +114,61 @@ class SteppingStonesTask:
     def is_terminal(self, state: State) -> bool:
         if self.at_goal(state) or self.n_jumps(state) >= self.max_jumps:
             return True
-        return not self.successors(state[-1])
+        return not self.actions(state)
 
     def actions(self, state: State) -> Sequence[Stance]:
+        """The ranked successors of the last stance (:meth:`successors`); with ``prune_unreachable``, only
+        those from which the goal is at most ``horizon - n_jumps(state) - 1`` jumps away (:meth:`horizon`)."""
         if self.at_goal(state) or self.n_jumps(state) >= self.max_jumps:
             return ()
-        return self.successors(state[-1])
+        stance = tuple(state[-1])
+        succ = self.successors(stance)
+        if not self.prune_unreachable or not succ:
+            return succ
+        left = self.horizon() - self.n_jumps(state) - 1
+        hops = self._hops[stance]
+        if hops.max() <= left:
+            return succ
+        return tuple(a for a, h in zip(succ, hops, strict=True) if h <= left)
 
     def step(self, state: State, action: Stance) -> State:
         return (*state, tuple(int(s) for s in action))
 
-    def shaped_reward(self, state: State) -> float:
-        """Eq. 2 without W: sigma(mean over feet of 1 - |c_foot - g_foot| / d_max), in (0, 1).
+    def widen_horizon(self) -> bool:
+        """Allow plans one jump longer (``max_extra_jumps`` + 1) where the horizon is below ``max_jumps``;
+        False when it cannot grow. A search run again after this re-checks no plan (``evaluate``)."""
+        if self.max_extra_jumps is None or not self.prune_unreachable or self.horizon() >= self.max_jumps:
+            return False
+        self.max_extra_jumps += 1
+        return True
 
-        c and g are stone top centres (world frame, 3-D, m); d_max is the largest distance between two
-        available stones.
+    def horizon(self) -> int:
+        """The most jumps a plan may take: ``max_jumps``, and with ``max_extra_jumps`` at most that many
+        more than the fewest jumps from the start to the goal (the stance graph's)."""
+        if self.max_extra_jumps is None or not self.prune_unreachable:
+            return self.max_jumps
+        fewest = self.graph.of(self.terrain.start)[0]
+        if not math.isfinite(fewest):
+            return self.max_jumps
+        return min(self.max_jumps, int(fewest) + self.max_extra_jumps)
+
+    def shaped_reward(self, state: State) -> float:
+        """sigma(1 - D / D_max) with sigma of eq. 2, in (0, 1): 0.5 at the goal.
+
+        ``reward: euclidean`` is eq. 2 without W: D the mean over feet of |c_foot - g_foot| (stone top
+        centres, 3-D, m), D_max the largest distance between two available stones. ``graph``: D the
+        distance along the stones (:class:`StanceGraph`: the shortest jump sequence to the goal, each jump
+        weighted by the mean 3-D length of its foot moves), D_max the largest such distance on the map; a
+        stance cut off from the goal scores sigma(0).
         """
         stance = state[-1]
         reward = self._rewards.get(stance)
         if reward is None:  # MCTS's greedy expansion scores every sibling at every visit: cache per stance
-            reward = float(shaping(1.0 - self.goal_distance(stance) / self.d_max))
+            if self.reward == "graph":
+                x = 1.0 - self.goal_distance(stance) / self._graph_scale()
+                reward = float(shaping(max(x, 0.0)))
+            else:
+                reward = float(shaping(1.0 - self.goal_distance(stance) / self.d_max))
             self._rewards[stance] = reward
         return reward
 
@@ -125,9 +176,12 @@ class SteppingStonesTask:
         """Dynamic feasibility of a terminal state.
 
         A state whose last stance is not the goal (horizon reached or dead end) scores -W, infeasible,
-        without a check. At the goal, ``checker.check(terrain, jumps, solver)`` runs on the full stance list
-        (:meth:`jump_list`); reward W if feasible, else -W (``terminal_reward: binary``) or W * sigma(score)
-        (``shaped``, with the checker's partial progress ``score`` in [0, 1]).
+        without a check. At the goal, with ``gate: enforce`` the gate (the whole-plan centroidal ADMM and
+        the legs' reach, ``gate_checker``) judges the full stance list (:meth:`jump_list`) first and a plan
+        it rejects never reaches the checker; then ``checker.check(terrain, jumps, solver)``: reward W if
+        feasible, else -W (``terminal_reward: binary``) or W * sigma(score) (``shaped``, with the partial
+        progress ``score`` in [0, 1] of whichever check rejected it). ``gate: audit`` runs both on every
+        plan and the checker decides. Each check is recorded in ``check_log``.
 
         Raises:
             RuntimeError: the task has no checker.
@@ -141,23 +195,45 @@ class SteppingStonesTask:
                 "problem.stepping_stones has no dynamic checker: build it with checker=... "
                 "(an object with check(terrain, jumps, solver))"
             )
+        jumps = self.jump_list(state)
+        done = self._evaluated.get(tuple(jumps))
+        if done is not None:  # checked by an earlier search of this map (a wider horizon): no new check
+            return dataclasses.replace(done, time_s=0.0, checked=False)
+        ev = self._check(state, jumps, solver)
+        self._evaluated[tuple(jumps)] = ev
+        return ev
+
+    def _check(self, state: State, jumps: list[Stance], solver: Any) -> Evaluation:
+        entry: dict[str, Any] = {"jumps": jumps, "gate": None, "gate_reason": "", "feasible": None}
+        self.check_log.append(entry)
         t0 = time.perf_counter()
-        result = self.checker.check(self.terrain, self.jump_list(state), solver)
-        wall = time.perf_counter() - t0
+        if self.gate != "off" and self.gate_checker is not None:
+            g = self.gate_checker.check(self.terrain, jumps, solver)
+            entry.update(gate=bool(g.feasible), gate_reason=getattr(g, "reason", ""), gate_s=g.time_s)
+            self.timing["gate_s"] = self.timing.get("gate_s", 0.0) + float(g.time_s)
+            if not g.feasible and self.gate == "enforce":
+                self.checks_run += 1
+                log.info(
+                    "dynamic check %d: %d jumps, rejected by the gate (%s) in %.3f s",
+                    self.checks_run,
+                    len(state),
+                    entry["gate_reason"],
+                    g.time_s,
+                )
+                return Evaluation(
+                    reward=self._failure_reward(g), feasible=False, solution=g, time_s=float(g.time_s)
+                )
+        t1 = time.perf_counter()
+        result = self.checker.check(self.terrain, jumps, solver)
+        wall = time.perf_counter() - t1
         self.timing["checker_s"] = self.timing.get("checker_s", 0.0) + wall
         for key, value in (getattr(result, "stats", None) or {}).items():
             if isinstance(value, (int, float)):
                 self.timing[f"checker_{key}"] = self.timing.get(f"checker_{key}", 0.0) + float(value)
         feasible = bool(result.feasible)
-        if feasible:
-            reward = self.reward_weight
-        elif self.terminal_reward == "shaped":
-            score = float(getattr(result, "score", 0.0))
-            score = min(max(score, 0.0), 1.0) if math.isfinite(score) else 0.0
-            reward = self.reward_weight * float(shaping(score))
-        else:
-            reward = -self.reward_weight
-        time_s = float(getattr(result, "time_s", wall))
+        entry.update(feasible=feasible, reason=getattr(result, "reason", ""), check_s=wall)
+        reward = self.reward_weight if feasible else self._failure_reward(result)
+        time_s = float(getattr(result, "time_s", wall)) + (t1 - t0)
         self.checks_run += 1
         # one line per dynamic check: a search spends seconds on each, and the run shows where it stands
         why = "" if feasible else f" ({getattr(result, 'reason', '') or 'no reason given'})"
@@ -167,14 +243,71 @@ class SteppingStonesTask:
         )
         return Evaluation(reward=reward, feasible=feasible, solution=result, time_s=time_s)
 
+    def _failure_reward(self, result: Any) -> float:
+        if self.terminal_reward != "shaped":
+            return -self.reward_weight
+        score = float(getattr(result, "score", 0.0))
+        score = min(max(score, 0.0), 1.0) if math.isfinite(score) else 0.0
+        return self.reward_weight * float(shaping(score))
+
     # --------------------------------------------------------------- helpers
     def jump_list(self, state: State) -> list[Stance]:
         """The stances the robot takes: ``[start] * start_repeats + state[1:]`` (first = start)."""
         return [self.terrain.start] * self.start_repeats + [tuple(int(s) for s in st) for st in state[1:]]
 
-    def goal_distance(self, stance: Sequence[int]) -> float:
-        """Mean over feet of |stone - goal stone| (3-D stone top centres), m."""
+    @property
+    def graph(self) -> StanceGraph:
+        """The map's stance graph with every stance's distance to the goal (built at first use, timed in
+        ``timing["reach_s"]``).
+
+        Raises:
+            ValueError: no ``stance_tolerance`` (the graph is built over the stances that keep the shape).
+        """
+        if self._graph is None:
+            if self.stance_tolerance is None:
+                raise ValueError(
+                    "the stance graph needs problem.stance_tolerance (the shape rule bounds the stances); "
+                    "with stance_tolerance=null use reward=euclidean prune_unreachable=false"
+                )
+            t0 = time.perf_counter()
+            self._graph = StanceGraph(
+                self.terrain,
+                foot_axes=self._foot_axes,
+                centre_axes=self._centre_axes,
+                nominal_offsets=self._nominal_offsets,
+                stance_tolerance=self.stance_tolerance,
+                jump_cost=self.jump_cost,
+            )
+            self.timing["reach_s"] = self.timing.get("reach_s", 0.0) + time.perf_counter() - t0
+        return self._graph
+
+    def _graph_scale(self) -> float:
+        """D_max of the graph reward, m: the start's distance to the goal (``graph_scale: start``), so
+        that the reward climbs from sigma(0) at the start to sigma(1) at the goal, or the largest distance
+        on the map (``map``, as eq. 2's d_max)."""
+        if self.graph_scale == "start":
+            d = self.graph.of(self.terrain.start)[1]
+            if math.isfinite(d) and d > 0:
+                return d
+        return self.graph.dist_max
+
+    def unreachable_reason(self) -> str:
+        """Why the goal cannot be reached within ``max_jumps`` jumps under the pruning rules, or "" (a plan
+        may exist). Always "" without ``prune_unreachable`` (no stance graph is built)."""
+        if not self.prune_unreachable:
+            return ""
+        return unreachable_reason(self.graph, max_jumps=self.max_jumps)
+
+    def euclidean_distance(self, stance: Sequence[int]) -> float:
+        """Mean over feet of |stone - goal stone| (3-D stone top centres), m (eq. 2)."""
         return float(np.linalg.norm(self._xyz[list(stance)] - self._goal_xyz, axis=1).mean())
+
+    def goal_distance(self, stance: Sequence[int]) -> float:
+        """The distance that ranks stances and shapes the reward, m: along the stones (``reward: graph``,
+        inf for a stance cut off from the goal) or in a straight line (``euclidean``)."""
+        if self.reward == "graph":
+            return self.graph.of(stance)[1]
+        return self.euclidean_distance(stance)
 
     def successors(self, stance: Stance) -> tuple[Stance, ...]:
         """The pruned next stances from ``stance`` (cached), closest to the goal first.
@@ -183,12 +316,44 @@ class SteppingStonesTask:
         about its stone; of their combinations, those whose 4-foot centre moves inside the ellipse
         (d_step, ratio * d_step) (axes along x, y), on 4 different stones, with legs not crossing, other
         than ``stance`` itself, and (with ``stance_tolerance``) each foot within that distance (xy) of its
-        nominal place (±e_x, ±e_y) about the stance centre; then the best ``keep_fraction`` (rounded up, at
-        least 1) by goal distance.
+        nominal place (±e_x, ±e_y) about the stance centre. With ``prune_unreachable`` those from which no
+        jumps lead to the goal within the horizon are dropped. Then the best ``keep_fraction`` (rounded up,
+        at least 1) by :meth:`goal_distance` are kept, and with ``prune_unreachable`` also the one fewest
+        jumps from the goal, so that a plan within the horizon stays in the tree whenever one exists.
         """
         stance = tuple(int(s) for s in stance)
         if stance in self._successors:
             return self._successors[stance]
+        if self.prune_unreachable or self.reward == "graph":
+            graph = self.graph  # built once per map (timed apart, as reach_s)
+        combos = self._kinematic_successors(stance)
+        t0 = time.perf_counter()
+        hops = np.zeros(combos.shape[0])
+        if self.prune_unreachable and combos.shape[0]:
+            hops, dist = graph.lookup(combos)
+            ok = hops <= self.max_jumps - 1
+            combos, hops, dist = combos[ok], hops[ok], dist[ok]
+        if combos.shape[0]:
+            if self.reward == "graph":
+                key = graph.lookup(combos)[1] if not self.prune_unreachable else dist
+            else:  # eq. 2's distance: the mean over feet of |stone - goal stone| (3-D)
+                key = np.linalg.norm(self._xyz[combos] - self._goal_xyz[None], axis=2).mean(axis=1)
+            order = np.argsort(key, kind="stable")
+            n_keep = max(1, math.ceil(combos.shape[0] * self.keep_fraction - 1e-9))
+            kept = order[:n_keep]
+            if self.prune_unreachable:
+                fewest = int(np.lexsort((key, hops))[0])
+                if fewest not in set(kept.tolist()):
+                    kept = np.append(kept, fewest)
+            combos, hops = combos[kept], hops[kept]
+        result = tuple(map(tuple, combos.tolist()))
+        self._successors[stance] = result  # type: ignore[assignment]
+        self._hops[stance] = hops
+        self.timing["pruning_s"] = self.timing.get("pruning_s", 0.0) + time.perf_counter() - t0
+        return result  # type: ignore[return-value]
+
+    def _kinematic_successors(self, stance: Stance) -> np.ndarray:
+        """(M, 4) every next stance that the pruning rules allow (before ranking), timed as pruning."""
         t0 = time.perf_counter()
         xy = self._xyz[:, :2]
         cur = xy[list(stance)]  # (4, 2)
@@ -220,16 +385,8 @@ class SteppingStonesTask:
             feet = xy[combos]  # (M, 4, 2)
             off = feet - feet.mean(axis=1, keepdims=True) - self._nominal_offsets
             combos = combos[np.all(np.linalg.norm(off, axis=-1) <= self.stance_tolerance, axis=1)]
-        if combos.shape[0]:
-            # Goal distance: the mean over feet of |stone - goal stone| (3-D).
-            dist = np.linalg.norm(self._xyz[combos] - self._goal_xyz[None], axis=2).mean(axis=1)
-            order = np.argsort(dist, kind="stable")
-            n_keep = max(1, math.ceil(combos.shape[0] * self.keep_fraction - 1e-9))
-            combos = combos[order[:n_keep]]
-        result = tuple(map(tuple, combos.tolist()))
-        self._successors[stance] = result  # type: ignore[assignment]
         self.timing["pruning_s"] = self.timing.get("pruning_s", 0.0) + time.perf_counter() - t0
-        return result  # type: ignore[return-value]
+        return combos
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -247,6 +404,17 @@ class SteppingStonesConfig(TerrainParams):
     start_repeats: int = 2  # the checked plan opens with the start stance this many times
     reward_weight: float = 1.0  # W
     terminal_reward: str = "binary"  # binary (+-W from the check) | shaped (W * sigma(score) if infeasible)
+    # goal distance of the ranking and the shaped reward: graph (along the stones) | euclidean (eq. 2)
+    reward: str = "graph"
+    prune_unreachable: bool = True  # drop stances from which the goal is beyond the horizon; report maps
+    # a plan goes to the checker only if the whole-plan centroidal ADMM and the legs' reach pass
+    # (enforce); audit: both judge every plan, the checker decides (measures their agreement); off
+    gate: str = "enforce"
+    gate_leg_reach: float | None = 0.30  # m, hip-to-foot distance the gate allows in stance (null: off)
+    jump_cost: float = 0.1  # m added to each jump's length in the graph distance: fewer jumps first
+    # plans at most this many jumps longer than the fewest from the start (null: up to max_jumps)
+    max_extra_jumps: int | None = 0
+    graph_scale: str = "start"  # D_max of the graph reward: the start's distance (start) | the map's (map)
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -257,6 +425,21 @@ class SteppingStonesConfig(TerrainParams):
         require(ok, "keep_fraction", f"must be in (0, 1], got {self.keep_fraction}")
         at_least(self, 1, "max_jumps", "start_repeats")
         one_of(self, "terminal_reward", TERMINAL_REWARDS)
+        one_of(self, "reward", REWARDS)
+        one_of(self, "gate", GATES)
+        one_of(self, "graph_scale", ("start", "map"))
+        at_least(self, 0, "jump_cost")
+        extra = self.max_extra_jumps
+        require(extra is None or extra >= 0, "max_extra_jumps", f"must be >= 0 or null, got {extra!r}")
+        reach = self.gate_leg_reach
+        require(reach is None or reach > 0, "gate_leg_reach", f"must be > 0 m or null, got {reach!r}")
+        require(
+            tol is not None or (self.reward == "euclidean" and not self.prune_unreachable),
+            "stance_tolerance",
+            "is null, but reward=graph and prune_unreachable need it (the stance graph is built over the "
+            "stances that keep their shape); with stance_tolerance=null set reward=euclidean "
+            "prune_unreachable=false",
+        )
 
 
 @PROBLEMS.register("stepping_stones", config=SteppingStonesConfig)
@@ -274,8 +457,18 @@ class SteppingStonesProblem:
     different stones; legs not crossing (FL-HL vs FR-HR and FL-FR vs HL-HR, xy); staying in place excluded;
     the best ``keep_fraction`` (rounded up, at least 1) by goal distance kept, closest first.
 
-    Reward: a non-terminal state scores eq. 2 without W, sigma(mean over feet of 1 - |c - g| / d_max) with
-    sigma(x) = sigmoid(5 (x - 1)) and d_max the largest distance between available stones. A terminal state
+    Goal distance (``reward``): ``graph`` measures it along the stones, on the map's stance graph
+    (``reach.StanceGraph``: every stance that keeps the shape, every jump between them): the shortest jump
+    sequence to the goal, each jump weighted by the mean 3-D length of its foot moves plus ``jump_cost``;
+    ``euclidean`` is eq. 2's straight line. With ``prune_unreachable`` the stance graph also gives each
+    stance's fewest jumps to the goal: successors from which the goal is beyond the horizon are pruned (the
+    horizon: ``max_jumps``, and at most ``max_extra_jumps`` more than the fewest from the start), and a map
+    whose goal no plan reaches is reported by :meth:`SteppingStonesTask.unreachable_reason`.
+
+    Reward: a non-terminal state scores sigma(1 - D / D_max) with sigma(x) = sigmoid(5 (x - 1)): with
+    ``reward: euclidean`` eq. 2 without W (D the mean over feet of |c - g|, D_max the largest distance
+    between available stones); with ``graph`` D the graph distance and D_max the start's (``graph_scale:
+    start``) or the map's largest (``map``). A terminal state
     is the goal, or ``max_jumps`` searched jumps, or a stance without successors; only the goal is checked:
     the checker gets ``[start] * start_repeats + searched stances`` and the reward is +W (feasible) or -W
     (``binary``) / W * sigma(score) (``shaped``); any other terminal state scores -W unchecked.
@@ -302,6 +495,17 @@ class SteppingStonesProblem:
         start_repeats: how many times the start stance opens the checked jump list (>= 1).
         reward_weight: W.
         terminal_reward: "binary" (+-W) or "shaped" (W * sigma(score) for an infeasible goal plan).
+        reward: "graph" (goal distance along the stones) or "euclidean" (eq. 2), for ranking and reward.
+        prune_unreachable: prune stances beyond the horizon, report maps whose goal no plan reaches.
+        jump_cost: m added to each jump's length in the graph distance (fewer jumps rank first).
+        max_extra_jumps: plans at most this many jumps longer than the fewest from the start (None: up to
+            ``max_jumps``); 0 (default) searches the plans of fewest jumps only, which execute best.
+        graph_scale: D_max of the graph reward, "start" or "map".
+        gate: "enforce": a plan goes to the checker only if the whole-plan centroidal ADMM converges on it
+            and every stance foot stays within ``gate_leg_reach`` of its hip (``checkers/centroidal.py``
+            on the checker's gait); "audit": both judge every plan and the checker decides (to measure
+            their agreement); "off".
+        gate_leg_reach: m, the gate's hip-to-foot limit (None: the ADMM alone).
         checker: the dynamic feasibility check, ``check(terrain, jumps, solver)`` returning an object with
             ``feasible``, ``score`` and ``time_s`` (runtime dependency).
         robot: the robot model (runtime dependency, kept for the checker; unused by the search).
@@ -331,8 +535,15 @@ class SteppingStonesProblem:
             "start_repeats": cfg.start_repeats,
             "reward_weight": cfg.reward_weight,
             "terminal_reward": cfg.terminal_reward,
+            "reward": cfg.reward,
+            "prune_unreachable": cfg.prune_unreachable,
+            "jump_cost": cfg.jump_cost,
+            "max_extra_jumps": cfg.max_extra_jumps,
+            "graph_scale": cfg.graph_scale,
+            "gate": cfg.gate,
         }
         self.checker, self.robot = checker, robot
+        self.gate_checker = _gate_checker(checker, robot, cfg) if cfg.gate != "off" else None
 
     def sample_task(self, rng: np.random.Generator, *, seed: int | None = None) -> SteppingStonesTask:
         """Draw a terrain, its removed stones and a goal from ``rng``."""
@@ -341,12 +552,27 @@ class SteppingStonesProblem:
     def task(self, terrain: Terrain) -> SteppingStonesTask:
         """The search task on a given terrain (its own start and goal)."""
         return SteppingStonesTask(
-            terrain=terrain, checker=self.checker, robot=self.robot, **self.search_params
+            terrain=terrain,
+            checker=self.checker,
+            robot=self.robot,
+            gate_checker=self.gate_checker,
+            **self.search_params,
         )
 
     def load_task(self, path: str | os.PathLike) -> SteppingStonesTask:
         """The task on a terrain file or a plan file (see ``load_terrain``)."""
         return self.task(load_terrain(path))
+
+
+def _gate_checker(checker: Any, robot: Any, cfg: SteppingStonesConfig) -> Any:
+    """The gate in front of ``checker``: the whole-plan centroidal check with the legs' reach, on the
+    checker's own gait (None where the checker has no gait, or is that centroidal check already)."""
+    from contactplan.checkers.centroidal import CentroidalCheck
+
+    gait = getattr(checker, "gait", None)
+    if gait is None or isinstance(checker, CentroidalCheck):
+        return None
+    return CentroidalCheck(robot=robot, gait=gait, leg_reach=cfg.gate_leg_reach)
 
 
 def plan_json(
