@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.contactplan-installed
 ARGS   ?=
 
-.PHONY: setup run test test-fast bench lint
+.PHONY: setup run test test-fast bench lint guide
 
 setup: $(STAMP)
 
@@ -31,6 +31,16 @@ test-fast: $(STAMP)
 
 bench: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m contactplan +experiment=manip_primitives trials=10 logger=none
+
+# The learned cube guide that method=learned_mcts uses (checkpoints/cube_*.pt): collect the search data on the
+# training seed (resumes where it stopped), then train the policy-value network and the feasibility classifier.
+guide: $(STAMP)
+	OMP_NUM_THREADS=1 $(BIN)/python -m contactplan +experiment=manip_collect job.progress=false \
+	  hydra.run.dir=outputs/collect/manip_collect/guide
+	OMP_NUM_THREADS=1 $(BIN)/python -m contactplan +experiment=manip_train_policy_value job.progress=false \
+	  job.export=checkpoints/cube_policy_value.pt
+	OMP_NUM_THREADS=1 $(BIN)/python -m contactplan +experiment=manip_train_feasibility job.progress=false \
+	  job.export=checkpoints/cube_feasibility.pt
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -9,7 +9,7 @@ defaults:
 name: manip_collect
 # Training seeds: apart from the seeds tables are evaluated on (0 and the hidden ones); never evaluate here.
 seed: 1000
-trials: 20
+trials: 25
 problem:
   contact_duration: 3
 method:

@@ -69,6 +69,9 @@ class TrainJobConfig:
     limit_val_batches: Any = 1.0
     patience: int | None = None  # stop after this many epochs without a better val/loss (None: never)
     accelerator: str = "cpu"
+    # also write the best model here (e.g. checkpoints/cube_policy_value.pt, the one the shipped methods
+    # use); relative to the working directory; null: only <run_dir>/checkpoints/<model>.pt
+    export: str | None = None
     num_workers: int = 0
     progress: bool = True
     objective: str | None = None  # the metric a sweep optimises (returned by the run)
@@ -162,7 +165,8 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
 
     Writes Lightning's CSV log (``lightning/metrics.csv``; also the run's wandb run when ``logger=wandb``),
     its checkpoints (``lightning/checkpoints/``), the best model by ``val/loss`` as a contactplan checkpoint
-    ``checkpoints/<model>.pt`` (``contactplan.learning.checkpoint.load_checkpoint``) and ``curves.png``.
+    ``checkpoints/<model>.pt`` (``contactplan.learning.checkpoint.load_checkpoint``; also to ``job.export``
+    where given) and ``curves.png``.
     Metrics: the last epoch's ``train/...``; the best model's ``val/loss`` and ``val/...``; ``train/epochs``,
     ``train/steps``, ``train/samples``, ``val/samples``, ``train/time_s``, ``model/parameters``.
     """
@@ -308,6 +312,15 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
         meta=meta,
     )
     figure = plot_curves(run_dir / "lightning" / "metrics.csv", run_dir / "curves.png", best_epoch=best_epoch)
+    if job.export:
+        exported = save_checkpoint(
+            job.export,
+            model_name=model_name,
+            model_config=model_config_of(model),
+            model=model,
+            meta={**meta, "run_dir": str(run_dir)},
+        )
+        log.info("train: exported the best model to %s", exported)
     log.info(
         "train: %d epochs, %d steps in %.1f s; best epoch %d, val/loss %.4f; %s%s",
         epochs,

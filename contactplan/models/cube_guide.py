@@ -36,7 +36,9 @@ class CubeGuideConfig:
 
     Attributes:
         policy_value_checkpoint: the policy-value network's checkpoint (``job=train`` writes
-            ``<run_dir>/checkpoints/policy_value.pt``); required (null is refused when the config is built).
+            ``<run_dir>/checkpoints/policy_value.pt``); required (null is refused when the config is built);
+            a relative path is taken from the working directory, else from the repository root
+            (:func:`checkpoint_path`).
         feasibility_checkpoint: the feasibility classifier's checkpoint, or null: no gate.
         feasibility_threshold: P(feasible) below it gates the state (uniform prior, value 0), in (0, 1].
         max_segments, goal_horizon: the :class:`CubeEncoder` of the networks; null: the one recorded in the
@@ -71,7 +73,20 @@ class CubeGuideConfig:
         for key in ("policy_value_checkpoint", "feasibility_checkpoint"):
             path = getattr(self, key)
             if path is not None:
-                require(Path(path).expanduser().is_file(), key, f"file {path} does not exist")
+                require(checkpoint_path(path).is_file(), key, f"file {path} does not exist")
+
+
+#: The repository root when contactplan runs from a checkout (where ``checkpoints/`` is kept).
+REPO_ROOT = Path(__file__).resolve().parents[2]
+
+
+def checkpoint_path(path: str | Path) -> Path:
+    """``path`` (``~`` expanded); a relative path that does not exist from the working directory is taken
+    from the repository root (the shipped ``checkpoints/...`` work from any working directory)."""
+    p = Path(path).expanduser()
+    if p.is_absolute() or p.exists():
+        return p
+    return REPO_ROOT / p
 
 
 class _CachedEncoder(CubeEncoder):
@@ -164,10 +179,21 @@ class CubeGuide:
         CubeTask); uniform and 0 where the classifier gates the state."""
         return self.predict_batch(problem, [state], [actions])[0]
 
+    def rollout_priors(self, problem: Any, state: Hashable, actions: Sequence[Any]) -> list[float]:
+        """The policy's priors over ``actions`` for a rollout step: the policy-value network alone, no gate
+        (a rollout from a state the classifier doubts still follows the policy; half the network time)."""
+        return self.predict_batch(problem, [state], [actions], gate=False)[0][0]
+
     def predict_batch(
-        self, problem: Any, states: Sequence[Hashable], actions: Sequence[Sequence[Any]]
+        self,
+        problem: Any,
+        states: Sequence[Hashable],
+        actions: Sequence[Sequence[Any]],
+        *,
+        gate: bool = True,
     ) -> list[tuple[list[float], float]]:
-        """:meth:`predict` of several states of one task in one network call per network."""
+        """:meth:`predict` of several states of one task in one network call per network (``gate=False``:
+        without the classifier)."""
         import torch
 
         t0 = time.perf_counter()
@@ -182,7 +208,7 @@ class CubeGuide:
             batch = self._batch(problem, [states[i] for i in todo], [actions[i] for i in todo])
             with torch.inference_mode():
                 gated = torch.zeros(len(todo), dtype=torch.bool)
-                if self.feasibility is not None:
+                if gate and self.feasibility is not None:
                     p = torch.sigmoid(self.feasibility(batch)["feasible_logit"].double())
                     gated = p < self.threshold
                     self.stats["gated"] += int(gated.sum())
@@ -230,7 +256,7 @@ def _load(cfg: CubeGuideConfig, key: str, outputs: tuple[str, ...]) -> tuple[Any
     from contactplan.learning.checkpoint import load_checkpoint
 
     path = getattr(cfg, key)
-    net, meta = load_checkpoint(Path(path).expanduser())
+    net, meta = load_checkpoint(checkpoint_path(path))
     shapes = net.output_shapes(1) if hasattr(net, "output_shapes") else {}
     kind = type(net).__name__
     require(set(outputs) <= set(shapes), key, f"{path} holds a {kind}, which has no {', '.join(outputs)}")

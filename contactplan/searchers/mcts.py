@@ -94,7 +94,8 @@ class MCTS:
     (``model.predict_batch(problem, states, actions)`` where the model has it), so that each child's
     priors and value are ready when it is expanded in turn; the leaf value of the simulated child is the
     max of its network value and its rollout (SPEC). ``rollout_policy: model`` draws the rollout's actions
-    from the model's priors instead of uniformly (predictions cached per state within a search).
+    from the model's priors instead of uniformly (its ``rollout_priors(problem, state, actions)`` where it
+    has one, else the priors of ``predict``; cached per state within a search).
     ``stats["model_time_s"]`` is the time spent in the model (its ``stats["net_time_s"]``, where it has it).
 
     ``backup: mean`` scores a child by the mean of the values backed up through it (eq. 1);
@@ -321,6 +322,10 @@ class MCTS:
             actions = list(problem.actions(state))
             if node is not None and node.guide is not None:
                 priors = node.guide[0]
+            elif not actions:
+                priors = []
+            elif hasattr(self.model, "rollout_priors"):
+                priors = self.model.rollout_priors(problem, state, actions)
             else:
                 ((priors, _),) = self._predict(problem, [state], [actions])
             p = np.asarray(priors, dtype=float)

@@ -230,7 +230,7 @@ def test_learned_mcts_composes_and_builds_with_its_checkpoints(checkpoints):
 
 
 def test_learned_mcts_without_a_checkpoint_names_the_key():
-    cfg = _compose()
+    cfg = _compose("method.model.policy_value_checkpoint=null")
     with pytest.raises(ConfigError, match=r"^method\.model\.policy_value_checkpoint is required"):
         check_method(cfg.method, path="method")
     with pytest.raises(ConfigError, match=r"^method\.model\.policy_value_checkpoint is required"):
