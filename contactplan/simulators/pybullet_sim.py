@@ -21,6 +21,7 @@ if TYPE_CHECKING:
     from contactplan.robots.solo12 import Solo12
 
 
+_FLOOR_HALF = 10.0  # m, half the side of the floor slab
 _COMPOUND_MAX = 16  # shapes of one createCollisionShapeArray (PyBullet's MAX_COMPOUND_COLLISION_SHAPES)
 
 
@@ -128,8 +129,13 @@ class PyBulletSimulator:
         self.robot = robot
         self._pb = pybullet
 
-        plane = p.createCollisionShape(pybullet.GEOM_PLANE)
-        self._floor = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=plane)
+        # The floor is a 20 m x 20 m slab with its top at z = 0, not an infinite plane: a plane's bounding
+        # box holds every link, so each step tested each link's mesh against it (a third of the step);
+        # the slab's box ends at z = 0, and only links that come down to the floor reach the narrow phase.
+        slab = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=[_FLOOR_HALF, _FLOOR_HALF, 0.05])
+        self._floor = p.createMultiBody(
+            baseMass=0.0, baseCollisionShapeIndex=slab, basePosition=(0.0, 0.0, -0.05)
+        )
         # The stones in static bodies of up to 16 cylinders each (PyBullet's largest compound shape): one
         # body per stone made the collision broadphase a third of every step on the 81-stone map. A
         # contact names its stone by the nearest centre among its body's cylinders.
