@@ -249,6 +249,9 @@ class JumpGait:
         mass: float,
         n_knots: int | None = None,
         gravity: float = GRAVITY,
+        momentum: np.ndarray | None = None,
+        momentum_weight: float = 1.0,
+        momentum_lead: float = 0.1,
     ) -> CentroidalProblem:
         """The centroidal problem of the horizon that starts at time t0 (knots t0, t0 + dt, ...).
 
@@ -258,6 +261,10 @@ class JumpGait:
             x0: (9,) current state [c (m), ċ (m/s), L/m (m²/s)], world frame.
             mass: kg.
             n_knots: K force knots; default horizon_stances · period / knot_dt.
+            momentum: (S − 1, 3) angular momentum / m (m²/s, world frame, about the CoM) to carry through
+                each flight, or None (zero everywhere). The reference holds it over the flight and over the
+                last ``momentum_lead`` s of the stance before its take-off, with the momentum weight there
+                multiplied by ``momentum_weight``; after the landing it is zero again.
 
         Returns:
             A :class:`CentroidalProblem` whose contact and feet follow the schedule (a swing foot carries the
@@ -279,6 +286,17 @@ class JumpGait:
         c, v = self.com_reference(footholds, times)
         x_ref = np.zeros((times.shape[0], 9))
         x_ref[:, :3], x_ref[:, 3:6] = c, v
+        weight = None
+        if momentum is not None:
+            momentum = np.asarray(momentum, dtype=float)
+            if momentum.shape != (max(S - 1, 0), 3) or not np.all(np.isfinite(momentum)):
+                raise ValueError(f"momentum must be finite (S - 1, 3) = ({S - 1}, 3), got {momentum.shape}")
+            ks, kin, ksince = self._schedule(times, S)
+            carry = (~kin) | (kin & (ks < S - 1) & (self.stance_time - ksince <= momentum_lead + _TIME_EPS))
+            carry &= ks < S - 1
+            if np.any(carry):
+                x_ref[carry, 6:] = momentum[ks[carry]]
+                weight = np.where(carry, float(momentum_weight), 1.0)
         return CentroidalProblem(
             dt=self.knot_dt,
             mass=mass,
@@ -289,6 +307,7 @@ class JumpGait:
             x_ref=x_ref,
             force_max=self.force_max(mass),
             gravity=gravity,
+            momentum_weight=weight,
         )
 
     def rest_state(self, footholds) -> np.ndarray:

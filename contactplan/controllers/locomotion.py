@@ -76,11 +76,18 @@ class ExecutionConfig:
     stop_off_stone: bool = True  # stop at once when a stance foot is off its planned stone
     off_stone_delay: float = 0.02  # s after a touch-down before a stance foot must be on its stone
     max_tilt: float = 1.0  # rad of base roll or pitch beyond which the robot has fallen
+    flight_momentum: bool = True  # plan the angular momentum that each flight needs to land level
+    flight_momentum_weight: float = 20.0  # factor of the MPC's momentum weight where it is planned
+    flight_momentum_lead: float = 0.1  # s before take-off from which the MPC tracks that momentum
+    flight_spin_gain: float = 3.0  # factor of the base's feed-forward spin-up before take-off
+    flight_momentum_gain: float = 3.0  # 1/1, feedback of the momentum error on that spin
 
     def __post_init__(self) -> None:
         positive(self, "replan_period", "check_period", "leg_drop", "max_tilt")
         at_least(self, 1, "success_checks")
         at_least(self, 0, "stone_margin", "extra_time", "landing_blend", "off_stone_delay")
+        at_least(self, 0, "flight_momentum_weight", "flight_momentum_lead")
+        at_least(self, 0, "flight_spin_gain", "flight_momentum_gain")
 
 
 class JumpMPCExecutor:
@@ -119,6 +126,19 @@ class JumpMPCExecutor:
             check): no stone carries that foot, and it cannot stand on the plan's stones.
         off_stone_delay: s after a touch-down before its stance feet must stand on their stones.
         max_tilt: rad; a base rolled or pitched beyond it has fallen ("fell"), checked at every step.
+        flight_momentum: in flight the angular momentum L about the CoM is constant, and the legs swinging
+            from one stance to the next turn the base against it (about 0.3 rad of roll on a sideways jump
+            with L = 0). Per flight the planned leg motion (IK of the gait's swing feet under a level base
+            on the CoM reference) gives the legs' own momentum h(t); with L = mean h over the flight the
+            base turns one way and back, and lands level. The MPC tracks L/m from ``flight_momentum_lead``
+            s before take-off to the landing, with its momentum weight times ``flight_momentum_weight``;
+            the whole-body controller turns the base into the take-off over the same time (see
+            :class:`_SpinUp`). False: zero momentum planned, the base held level until take-off.
+        flight_spin_gain: the base's angular velocity ramps to ``flight_spin_gain`` · I_G⁻¹ L at take-off
+            (I_G the standing robot's locked inertia): the stance legs' joint PD tracks a base velocity
+            loosely (gain 1 carried about a third of L into the flight).
+        flight_momentum_gain: plus ``flight_momentum_gain`` · I_G⁻¹ (L_ramp − L_measured), the feedback on
+            the measured centroidal momentum (the stance before it leaves some).
     """
 
     def __init__(
@@ -157,6 +177,13 @@ class JumpMPCExecutor:
         self.stop_off_stone, self.off_stone_delay = cfg.stop_off_stone, cfg.off_stone_delay
         # |roll| or |pitch| > max_tilt  <=>  the base z axis's world z component < cos(max_tilt)
         self._min_up = float(np.cos(cfg.max_tilt))
+        self.flight_momentum = cfg.flight_momentum
+        self.flight_momentum_weight, self.flight_momentum_lead = (
+            cfg.flight_momentum_weight,
+            cfg.flight_momentum_lead,
+        )
+        self.flight_momentum_gain = cfg.flight_momentum_gain
+        self.flight_spin_gain = cfg.flight_spin_gain
         self._loaded_terrain: Any = None
 
     def run(
@@ -215,6 +242,19 @@ class JumpMPCExecutor:
         times = dt * np.arange(n_steps)
         feet_all, feet_vel_all, feet_acc_all, contact_all = gait.foot_trajectory(footholds, times)
         lead_contact = contact_all[:, 0].tolist()
+        momentum = self._flight_momentum(footholds) if self.flight_momentum and len(jumps) > 1 else None
+        spin = None
+        if momentum is not None:
+            pin.ccrba(model, data, q, np.zeros(model.nv))  # data.Ig: the standing robot's locked inertia
+            spin = _SpinUp(
+                gait,
+                times,
+                len(jumps),
+                mass * momentum,
+                np.asarray(data.Ig.inertia),
+                lead=max(self.flight_momentum_lead, dt),
+                gain=self.flight_spin_gain,
+            )
         feet_measured = getattr(self.controller, "feet_measured", None) is not None
         limit = robot.torque_limit
         block0 = 0
@@ -237,7 +277,15 @@ class JumpMPCExecutor:
                     a_now = traj(t - plan_t0)[2] if traj is not None else np.zeros(3)
                     c_plan += h * v_meas + 0.5 * h * h * a_now
                 x0 = np.concatenate([c_plan, v_meas, np.asarray(hg.angular) / mass])
-                problem = gait.centroidal_problem(footholds, t0=t, x0=x0, mass=mass)
+                problem = gait.centroidal_problem(
+                    footholds,
+                    t0=t,
+                    x0=x0,
+                    mass=mass,
+                    momentum=momentum,
+                    momentum_weight=self.flight_momentum_weight,
+                    momentum_lead=self.flight_momentum_lead,
+                )
                 if self.half_knot_lead:
                     times_k = t + gait.knot_dt * np.arange(problem.x_ref.shape[0]) + 0.5 * gait.knot_dt
                     problem.x_ref[:, :3] = gait.com_reference(footholds, times_k)[0]
@@ -280,8 +328,16 @@ class JumpMPCExecutor:
             t0 = time.perf_counter()
             i = step - block0
             contact = contact_all[step]
-            pose = None
-            if self.landing_blend > 0:
+            pose = angular = None
+            if spin is not None and spin.active[step]:
+                pose = np.zeros(7)
+                pose[3:] = spin.quat[step]
+                # The ramp's angular velocity plus feedback on the measured centroidal momentum.
+                measured = np.asarray(pin.computeCentroidalMomentum(model, data, q, v).angular)
+                angular = spin.omega[step] + self.flight_momentum_gain * (
+                    spin.inertia_inv @ (spin.momentum[step] - measured)
+                )
+            elif self.landing_blend > 0:
                 lead = lead_contact[step]
                 if lead and not was_contact:
                     touchdown_quat, touchdown_t = q[3:7].copy(), t
@@ -296,6 +352,7 @@ class JumpMPCExecutor:
                 v,
                 com=com_b[i],
                 base_pose=pose,
+                base_angular_velocity=angular,
                 com_velocity=vcom_b[i],
                 com_acceleration=acom_b[i],
                 feet=feet_b[i],
@@ -438,6 +495,41 @@ class JumpMPCExecutor:
         feet[:, 2] -= robot.foot_radius
         return feet
 
+    def _flight_momentum(self, footholds: np.ndarray, sample_dt: float = 0.01) -> np.ndarray:
+        """(S − 1, 3) angular momentum / m (m²/s, world, about the CoM) that lands each flight level.
+
+        The mean over the flight of the legs' momentum h(t) = A_G(q) [0, 0, qdot] (pinocchio's centroidal
+        momentum with the base at rest), along the planned flight: a level base placed on the gait's CoM
+        reference, the swing feet of the gait (within ``leg_drop`` below the CoM, as in the run) by IK,
+        joint velocities by finite differences. See ``flight_momentum``.
+        """
+        import pinocchio as pin
+
+        robot, gait = self.robot, self.gait
+        model, data = robot.model, robot.new_data()
+        stand = robot.q_standing.copy()
+        stand[3:7] = (0.0, 0.0, 0.0, 1.0)
+        offset = robot.com(stand) - stand[:3]  # CoM in the level base frame
+        out = np.zeros((footholds.shape[0] - 1, 3))
+        v = np.zeros(robot.model.nv)
+        for s in range(footholds.shape[0] - 1):
+            start = s * gait.period + gait.stance_time
+            ts = start + sample_dt * np.arange(round(gait.flight_time / sample_dt))
+            com = gait.com_reference(footholds, ts)[0]
+            feet = gait.foot_trajectory(footholds, ts)[0]
+            feet[..., 2] = np.maximum(feet[..., 2], (com[:, 2] - self.leg_drop)[:, None])
+            q = np.tile(stand, (len(ts), 1))
+            q[:, :3] = com - offset
+            for i in range(len(ts)):
+                q[i, 7:] = robot.inverse_kinematics(q[i, :7], feet[i])
+            qdot = np.gradient(q[:, 7:], sample_dt, axis=0)
+            h = np.zeros(3)
+            for i in range(len(ts)):
+                v[6:] = qdot[i]
+                h += np.asarray(pin.computeCentroidalMomentum(model, data, q[i], v).angular)
+            out[s] = h / len(ts)
+        return out / robot.mass
+
     def _off_stone(self, terrain: Any, feet: np.ndarray, planned: np.ndarray) -> tuple[int, str] | None:
         """(foot, how) of the first foot that no stone top under its planned stone carries, or None.
 
@@ -480,6 +572,48 @@ def _slerp_level(quat: np.ndarray, w: float) -> np.ndarray:
     axis = q[:3] / np.sin(0.5 * angle)
     half = 0.5 * (1.0 - w) * angle
     return np.concatenate([axis * np.sin(half), [np.cos(half)]])
+
+
+class _SpinUp:
+    """The base's turn into each take-off that carries a planned angular momentum into the flight.
+
+    Over the last ``lead`` s of the stance before flight s, the momentum ramps linearly from 0 to L_s and
+    the base's angular velocity to ``gain`` · I_G⁻¹ L_s (world frame); the base orientation is the integral
+    of that velocity from level. Arrays per simulator step.
+
+    Args:
+        gait: the jump gait; times: (N,) s of the steps; n_stances: S.
+        momentum: (S − 1, 3) L_s, kg m²/s, world frame, about the CoM.
+        inertia: (3, 3) locked inertia I_G, kg m².
+        lead: s; gain: factor of the feed-forward angular velocity.
+
+    Attributes:
+        active: (N,) list of bool, the steps of a spin-up.
+        omega: (N, 3) base angular velocity, rad/s, world; quat: (N, 4) base orientation (x, y, z, w);
+        momentum: (N, 3) the momentum ramp, kg m²/s; inertia_inv: (3, 3).
+    """
+
+    def __init__(self, gait, times, n_stances, momentum, inertia, *, lead: float, gain: float) -> None:
+        s, in_stance, since = gait.schedule(times, n_stances)
+        tau = since - (gait.stance_time - lead)
+        active = in_stance & (s < n_stances - 1) & (tau >= 0.0)
+        n = len(times)
+        self.inertia_inv = np.linalg.inv(inertia)
+        self.omega, self.momentum = np.zeros((n, 3)), np.zeros((n, 3))
+        self.quat = np.tile([0.0, 0.0, 0.0, 1.0], (n, 1))
+        if np.any(active):
+            ramp = (tau[active] / lead)[:, None]
+            target = momentum[s[active]]
+            w_star = gain * target @ self.inertia_inv.T
+            self.momentum[active] = target * ramp
+            self.omega[active] = w_star * ramp
+            theta = w_star * (0.5 * tau[active] ** 2 / lead)[:, None]  # rotation vector, rad
+            angle = np.linalg.norm(theta, axis=1)
+            axis = theta / np.maximum(angle, 1e-12)[:, None]
+            self.quat[active] = np.concatenate(
+                [axis * np.sin(0.5 * angle)[:, None], np.cos(0.5 * angle)[:, None]], axis=1
+            )
+        self.active = active.tolist()
 
 
 class _ForceTrajectory:

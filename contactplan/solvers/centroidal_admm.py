@@ -36,6 +36,9 @@ class CentroidalProblem:
             whose positions are the next stance's).
         gravity: m/s², along −z.
         com_z_min: m, lowest CoM height above the contact centre (keeps the CoM above the feet).
+        momentum_weight: (K + 1,) factors of the solver's momentum tracking weight per state (entry 0
+            ignored), or None for 1 everywhere: a planned angular momentum (x_ref[:, 6:]) that matters,
+            e.g. at take-off, is weighted up there.
     """
 
     dt: float
@@ -49,6 +52,7 @@ class CentroidalProblem:
     com_box: float = 0.45
     gravity: float = 9.81
     com_z_min: float = 0.05
+    momentum_weight: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for key in ("dt", "mass", "mu", "com_box", "gravity"):
@@ -79,6 +83,14 @@ class CentroidalProblem:
             if not np.all(np.isfinite(value)):
                 raise ValueError(f"CentroidalProblem.{key} must be finite")
             setattr(self, key, value)
+        if self.momentum_weight is not None:
+            w = np.asarray(self.momentum_weight, dtype=float)
+            if w.shape != (K + 1,) or not np.all(np.isfinite(w)) or np.any(w < 0):
+                raise ValueError(
+                    f"CentroidalProblem.momentum_weight must be (K + 1,) = ({K + 1},) finite factors >= 0, "
+                    f"got shape {w.shape}"
+                )
+            self.momentum_weight = w
         if np.any(self.force_max < 0):
             raise ValueError(f"CentroidalProblem.force_max must be >= 0, got {self.force_max}")
 
@@ -191,15 +203,26 @@ def project_cone_box(v: np.ndarray, mu: float, bounds: np.ndarray) -> np.ndarray
     return result.reshape(v.shape)
 
 
+def _within(f: np.ndarray, a: float, b: float, c: float) -> bool:
+    """Every row of f (N, 3) within |f_x| <= a, |f_y| <= b, f_z <= c."""
+    top = np.abs(f).max(axis=0)
+    return bool(top[0] <= a and top[1] <= b and f[:, 2].max() <= c)
+
+
 def _project_outside(v: np.ndarray, t: np.ndarray, mu: float, a: float, b: float, c: float) -> np.ndarray:
     """:func:`project_cone_box` of rows v (N, 3) outside the set, with t = ‖v_xy‖ (N,)."""
-    sx, sy = np.sign(v[:, 0]), np.sign(v[:, 1])
-    x, y, z = np.abs(v[:, 0]), np.abs(v[:, 1]), v[:, 2]
     # cone projection (closed form for the second-order cone of slope mu)
+    z = v[:, 2]
     inside = t <= mu * z
     z_edge = np.maximum(mu * t + z, 0.0) / (1.0 + mu * mu)
     kz = np.where(inside, z, z_edge)
     scale = np.where(inside, 1.0, mu * z_edge / np.maximum(t, 1e-300))
+    cone = v * scale[:, None]
+    cone[:, 2] = kz
+    if _within(cone, a, b, c):
+        return cone  # the usual case in the ADMM: the friction cone alone is active
+    sx, sy = np.sign(v[:, 0]), np.sign(v[:, 1])
+    x, y = np.abs(v[:, 0]), np.abs(v[:, 1])
     kx, ky = x * scale, y * scale
     cone_ok = (kx <= a) & (ky <= b) & (kz <= c)
     # box projection
@@ -577,6 +600,8 @@ class CentroidalADMM:
         lo, hi = problem.com_bounds()
         q = np.concatenate([self.weight_com, self.weight_com_velocity, self.weight_momentum])
         Q = np.broadcast_to(q, (K, 9)).copy()  # diagonal tracking weights of x_1 .. x_K
+        if problem.momentum_weight is not None:
+            Q[:, 6:] *= problem.momentum_weight[1:, None]
         Q[-1] *= self.terminal_factor
         xr = problem.x_ref
         stats = {"fista_iterations": 0, "box_qps": 0}
@@ -615,7 +640,7 @@ class CentroidalADMM:
         finite = bool(np.all(np.isfinite(X)) and np.all(np.isfinite(F)))
         if not finite:
             violation = float("nan")
-        stats["cost"] = float(self._cost(X, F, xr, q)) if finite else float("nan")
+        stats["cost"] = float(self._cost(X, F, xr, Q)) if finite else float("nan")
         return CentroidalSolution(
             x=X,
             forces=F * m,
@@ -639,10 +664,10 @@ class CentroidalADMM:
         F = project_cone_box(F, problem.mu, bounds) * cnt
         return X, F, np.zeros((K, 9))
 
-    def _cost(self, X, F, xr, q) -> float:
+    def _cost(self, X, F, xr, Q) -> float:
+        """The objective at (X, F), with Q (K, 9) the tracking weights of x_1 .. x_K."""
         err = X[1:] - xr[1:]
-        w = np.broadcast_to(q, err.shape).copy()
-        w[-1] *= self.terminal_factor
+        w = Q
         return 0.5 * float((w * err * err).sum()) + 0.5 * self.weight_force * float((F * F).sum())
 
 
