@@ -106,3 +106,28 @@ def test_the_confusion_matrix_adds_up_over_maps():
     assert [out[k] for k in CHECK_COUNT_COLUMNS] == [4, 1, 1, 2, 4]
     assert out["gate_agreement"] == pytest.approx(6 / 8) and out["gate_precision"] == pytest.approx(4 / 5)
     assert np.isnan(_gate_summary("x", [{}])["gate_agreement"])
+
+
+def test_leg_clearance_finds_a_knee_over_a_stone():
+    """FL stretched one row ahead of its hip: the knee (pointing back) drops towards the FL start stone."""
+    check = CentroidalCheck(mass=2.5, leg_clearance=0.0)
+    ter = _map()
+    com = np.array([[0.0, 0.0, 0.33]])  # over the start centre, 0.23 m above the stones
+    contact = np.ones((1, 4), dtype=bool)
+    stand = ter.stones[list(START)][None]
+    clear, *_ = check.leg_clearance(ter, com, stand, contact)
+    assert clear > 0.02  # standing: every leg clear of the neighbouring stones
+    stretched = ter.stones[[59, 48, 32, 30]][None]
+    low, k, n, stone = check.leg_clearance(ter, com, stretched, contact)
+    assert (k, n, stone) == (0, 0, 50) and low < clear
+    stones = ter.stones.copy()
+    stones[50, 2] += 0.15  # the stone under the knee 15 cm higher
+    tall = dataclasses.replace(ter, stones=stones, heights=stones[:, 2])
+    hit, _, n, stone = check.leg_clearance(tall, com, stretched, contact)
+    assert hit < 0 and (n, stone) == (0, 50)
+    # the gate turns it into a verdict on a whole plan
+    gate = CentroidalCheck(mass=2.5, leg_clearance=0.5)
+    out = gate.check(ter, [START, START, NEAR], CentroidalADMM())
+    assert (
+        not out.feasible and out.reason.startswith("leg clearance: ") and out.stats["leg_clearance_m"] < 0.5
+    )

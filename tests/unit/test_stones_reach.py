@@ -173,3 +173,18 @@ def test_when_every_plan_of_fewest_jumps_fails_the_horizon_grows_by_one():
     assert result.status == "found" and task.horizon() == 3 and result.stats["rounds"] == 2
     assert len(checker.calls) == result.n_checks == len({tuple(map(tuple, c)) for c in checker.calls})
     assert comp.searcher.budget == 50  # restored
+
+
+def test_a_twisted_jump_costs_more_than_a_rigid_one():
+    from contactplan.problems.stepping_stones.reach import jump_weights
+
+    ter = _flat()
+    xyz = ter.stones
+    rigid = jump_weights(xyz[[list(START)]], xyz[[[59, 57, 41, 39]]], twist_cost=1.0)  # all one row ahead
+    twisted = jump_weights(xyz[[list(START)]], xyz[[[59, 48, 32, 39]]], twist_cost=1.0)  # FL and HR only
+    assert rigid[0] == pytest.approx(0.19)  # no twist: the length alone
+    assert twisted[0] == pytest.approx(0.095 + 0.095)  # half the feet 0.19 m; each foot 0.095 off the mean
+    plain = SteppingStonesProblem(twist_cost=0.0).task(_flat())
+    costly = SteppingStonesProblem(twist_cost=2.0).task(_flat())
+    assert costly.graph.of((59, 48, 32, 39))[1] - plain.graph.of((59, 48, 32, 39))[1] > 0.1
+    assert costly.graph.of(START) == plain.graph.of(START)  # the straight plan has no twist

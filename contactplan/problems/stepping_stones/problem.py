@@ -70,6 +70,7 @@ class SteppingStonesTask:
     reward: str = "graph"
     prune_unreachable: bool = True
     jump_cost: float = 0.0
+    twist_cost: float = 0.0
     max_extra_jumps: int | None = None
     graph_scale: str = "start"
     gate: str = "off"
@@ -210,6 +211,7 @@ class SteppingStonesTask:
         if self.gate != "off" and self.gate_checker is not None:
             g = self.gate_checker.check(self.terrain, jumps, solver)
             entry.update(gate=bool(g.feasible), gate_reason=getattr(g, "reason", ""), gate_s=g.time_s)
+            entry.update({f"gate_{k}": v for k, v in (getattr(g, "stats", None) or {}).items()})
             self.timing["gate_s"] = self.timing.get("gate_s", 0.0) + float(g.time_s)
             if not g.feasible and self.gate == "enforce":
                 self.checks_run += 1
@@ -277,6 +279,7 @@ class SteppingStonesTask:
                 nominal_offsets=self._nominal_offsets,
                 stance_tolerance=self.stance_tolerance,
                 jump_cost=self.jump_cost,
+                twist_cost=self.twist_cost,
             )
             self.timing["reach_s"] = self.timing.get("reach_s", 0.0) + time.perf_counter() - t0
         return self._graph
@@ -411,7 +414,10 @@ class SteppingStonesConfig(TerrainParams):
     # (enforce); audit: both judge every plan, the checker decides (measures their agreement); off
     gate: str = "enforce"
     gate_leg_reach: float | None = 0.30  # m, hip-to-foot distance the gate allows in stance (null: off)
+    # m, least leg-to-stone clearance the gate allows in stance (null: not checked; CentroidalCheckConfig)
+    gate_leg_clearance: float | None = None
     jump_cost: float = 0.1  # m added to each jump's length in the graph distance: fewer jumps first
+    twist_cost: float = 0.0  # weight of a jump's twist (feet moving unevenly) in the graph distance
     # plans at most this many jumps longer than the fewest from the start (null: up to max_jumps)
     max_extra_jumps: int | None = 0
     graph_scale: str = "start"  # D_max of the graph reward: the start's distance (start) | the map's (map)
@@ -428,7 +434,7 @@ class SteppingStonesConfig(TerrainParams):
         one_of(self, "reward", REWARDS)
         one_of(self, "gate", GATES)
         one_of(self, "graph_scale", ("start", "map"))
-        at_least(self, 0, "jump_cost")
+        at_least(self, 0, "jump_cost", "twist_cost")
         extra = self.max_extra_jumps
         require(extra is None or extra >= 0, "max_extra_jumps", f"must be >= 0 or null, got {extra!r}")
         reach = self.gate_leg_reach
@@ -498,6 +504,7 @@ class SteppingStonesProblem:
         reward: "graph" (goal distance along the stones) or "euclidean" (eq. 2), for ranking and reward.
         prune_unreachable: prune stances beyond the horizon, report maps whose goal no plan reaches.
         jump_cost: m added to each jump's length in the graph distance (fewer jumps rank first).
+        twist_cost: weight of a jump's twist in the graph distance (``reach.jump_weights``).
         max_extra_jumps: plans at most this many jumps longer than the fewest from the start (None: up to
             ``max_jumps``); 0 (default) searches the plans of fewest jumps only, which execute best.
         graph_scale: D_max of the graph reward, "start" or "map".
@@ -506,6 +513,8 @@ class SteppingStonesProblem:
             on the checker's gait); "audit": both judge every plan and the checker decides (to measure
             their agreement); "off".
         gate_leg_reach: m, the gate's hip-to-foot limit (None: the ADMM alone).
+        gate_leg_clearance: m, the least clearance between a stance leg and another stone that the gate
+            allows (None: not checked; ``CentroidalCheck.leg_clearance``).
         checker: the dynamic feasibility check, ``check(terrain, jumps, solver)`` returning an object with
             ``feasible``, ``score`` and ``time_s`` (runtime dependency).
         robot: the robot model (runtime dependency, kept for the checker; unused by the search).
@@ -538,6 +547,7 @@ class SteppingStonesProblem:
             "reward": cfg.reward,
             "prune_unreachable": cfg.prune_unreachable,
             "jump_cost": cfg.jump_cost,
+            "twist_cost": cfg.twist_cost,
             "max_extra_jumps": cfg.max_extra_jumps,
             "graph_scale": cfg.graph_scale,
             "gate": cfg.gate,
@@ -572,7 +582,9 @@ def _gate_checker(checker: Any, robot: Any, cfg: SteppingStonesConfig) -> Any:
     gait = getattr(checker, "gait", None)
     if gait is None or isinstance(checker, CentroidalCheck):
         return None
-    return CentroidalCheck(robot=robot, gait=gait, leg_reach=cfg.gate_leg_reach)
+    return CentroidalCheck(
+        robot=robot, gait=gait, leg_reach=cfg.gate_leg_reach, leg_clearance=cfg.gate_leg_clearance
+    )
 
 
 def plan_json(

@@ -9,7 +9,7 @@ import numpy as np
 
 from contactplan.problems.stepping_stones.terrain import FEET, Terrain, legs_cross
 
-__all__ = ["StanceGraph", "foot_hops", "unreachable_reason"]
+__all__ = ["StanceGraph", "foot_hops", "jump_weights", "unreachable_reason"]
 
 _ELLIPSE_SLACK = 1e-9  # a stone exactly on an ellipse (alpha = 0 grids) counts as inside
 
@@ -26,7 +26,8 @@ class StanceGraph:
     ``SteppingStonesTask.successors`` enumerates before ranking.
 
     ``hops[i]`` is the fewest jumps from stance i to the goal, ``dist[i]`` the shortest path to the goal with
-    each jump weighted by the mean over feet of its 3-D length plus ``jump_cost`` (m): the distance along
+    each jump weighted by :func:`jump_weights` (the mean over feet of its 3-D length, plus ``jump_cost``
+    and ``twist_cost`` times how unevenly the feet move, m): the distance along
     the stones (with ``jump_cost = 0`` never shorter than the straight-line distance of eq. 2; a cost per
     jump prefers plans of fewer jumps among those of one length); both ``inf`` where no jumps lead to the
     goal.
@@ -38,6 +39,7 @@ class StanceGraph:
         nominal_offsets: (4, 2) nominal foot xy about the stance centre (FL, FR, HL, HR), m.
         stance_tolerance: m (the shape rule bounds the number of stances: a few hundred on 9 x 9 maps).
         jump_cost: m added to every jump's length.
+        twist_cost: weight of a jump's twist (:func:`jump_weights`) added to its length.
     """
 
     def __init__(
@@ -49,6 +51,7 @@ class StanceGraph:
         nominal_offsets: np.ndarray,
         stance_tolerance: float,
         jump_cost: float = 0.0,
+        twist_cost: float = 0.0,
     ) -> None:
         from scipy.sparse import csr_matrix
         from scipy.sparse.csgraph import dijkstra
@@ -84,7 +87,7 @@ class StanceGraph:
         self._adj = adj
         a, b = np.nonzero(adj)
         self.n_edges = len(a)
-        w = np.linalg.norm(xyz[nodes[b]] - xyz[nodes[a]], axis=-1).mean(axis=-1) + float(jump_cost)
+        w = jump_weights(xyz[nodes[a]], xyz[nodes[b]], jump_cost=jump_cost, twist_cost=twist_cost)
         goal = self._index.get(int(np.asarray(terrain.goal, dtype=np.int64) @ self._base))
         self.goal_in_graph = goal is not None
         if goal is None:  # the goal breaks the shape rules: no jump lands on it
@@ -145,6 +148,22 @@ class StanceGraph:
         """(E, 4) the stances one jump from ``stance`` (a node of the graph), in node order."""
         i = self._index[int(np.asarray(stance, dtype=np.int64) @ self._base)]
         return self.stances[self._adj[i]]
+
+
+def jump_weights(
+    a: np.ndarray, b: np.ndarray, *, jump_cost: float = 0.0, twist_cost: float = 0.0
+) -> np.ndarray:
+    """(E,) the graph weight of jumps from feet ``a`` to feet ``b`` (E, 4, 3), m.
+
+    The mean over feet of |b - a| (3-D), plus ``jump_cost``, plus ``twist_cost`` times the twist: the mean
+    over feet of |(b - a) - mean over feet of (b - a)| in xy, zero for a rigid translation of the stance;
+    a jump that moves some feet and not others (a stretched, sheared or twisted landing) costs more.
+    """
+    move = b - a
+    length = np.linalg.norm(move, axis=-1).mean(axis=-1)
+    dev = move[..., :2] - move[..., :2].mean(axis=-2, keepdims=True)
+    twist = np.linalg.norm(dev, axis=-1).mean(axis=-1)
+    return length + float(jump_cost) + float(twist_cost) * twist
 
 
 def foot_hops(graph: StanceGraph, source: int, target: int) -> float:
