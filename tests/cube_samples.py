@@ -14,7 +14,7 @@ SEGMENTS = 20
 
 def synthetic_task(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
     """``n`` rows with the fields of job collect; row 0 a root, the last row terminal (no legal mode); the
-    value and the feasibility label are functions of the progress (learnable), 20 % of rows unlabelled."""
+    value and the feasibility label are functions of the goal (learnable), 20 % of rows unlabelled."""
     lengths = rng.integers(0, 6, n)
     lengths[0] = 0
     ids = np.full((n, SEGMENTS), -1, dtype=np.int16)
@@ -29,7 +29,8 @@ def synthetic_task(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
     total = visits.sum(1, keepdims=True)
     policy = np.where(total > 0, visits / np.maximum(total, 1), 0.0).astype(np.float32)
     progress = rng.random(n)
-    feasible = np.where(rng.random(n) < 0.2, -1, progress > 0.6).astype(np.int8)
+    goal = (0.1 * rng.normal(size=(n, 18))).astype(np.float32)  # horizons 1, 4, 10
+    feasible = np.where(rng.random(n) < 0.2, -1, goal[:, 0] > 0.025).astype(np.int8)
     first_legal = np.argmax(legal, axis=1)
     plans = np.zeros((n, N_MODES), dtype=np.float32)
     plans[np.arange(n), first_legal] = (feasible == 1) & legal.any(axis=1)  # feasible plans' next mode
@@ -40,12 +41,12 @@ def synthetic_task(rng: np.random.Generator, n: int) -> dict[str, np.ndarray]:
         "mode_ids": ids,
         "n_modes": lengths.astype(np.int16),
         "pose": np.concatenate([0.05 * rng.normal(size=(n, 3)), quat], axis=1).astype(np.float32),
-        "goal": (0.1 * rng.normal(size=(n, 18))).astype(np.float32),  # horizons 1, 4, 10
+        "goal": goal,
         "progress": progress.astype(np.float32),
         "legal": legal,
         "policy": policy,
         "policy_plans": plans,
-        "value": np.tanh(2.0 * progress - 1.0).astype(np.float32),  # learnable from the inputs
+        "value": np.tanh(10.0 * goal[:, 0]).astype(np.float32),  # learnable from the inputs
         "visits": total[:, 0].astype(np.int32),
         "checked": np.where(feasible >= 0, 3, 0).astype(np.int32),
         "feasible_below": np.where(feasible == 1, 1, 0).astype(np.int32),

@@ -121,8 +121,9 @@ def plan_task(
     }
     reach = task.timing.get("reachability_s", 0.0)
     check = row["check_time_s"]
+    model = row.get("model_time_s", 0.0)
     row.update(
-        search_time_s=result.time_s - check - reach,
+        search_time_s=result.time_s - check - reach - model,
         reachability_time_s=reach,
         **{k: v for k, v in task.timing.items() if k.startswith("solver_")},
     )
@@ -231,6 +232,7 @@ TIMING_COLUMNS = [
     "task",
     "time_median_s",
     "search_s",
+    "model_s",
     "reachability_s",
     "solver_setup_s",
     "solver_force_step_s",
@@ -243,7 +245,8 @@ TIMING_COLUMNS = [
 def timing_summary(name: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
     """Where one group's time goes: medians over trials of the seconds per trial in each part.
 
-    search: the tree (selection, expansion, rollouts, backup) less the reachability checks; reachability:
+    search: the tree (selection, expansion, rollouts, backup) less the reachability checks and the model;
+    model: the learned guide's encoding and network calls (0 without a model); reachability:
     IK and link-collision tests of the robot; solver_*: the ADMM's set-up, force step (batched linear
     solves), projection onto the friction sets, location QP, and the rest (residual checks, results).
     """
@@ -257,6 +260,7 @@ def timing_summary(name: str, rows: list[dict[str, Any]]) -> dict[str, Any]:
         "task": name,
         "time_median_s": med("time_s"),
         "search_s": med("search_time_s"),
+        "model_s": med("model_time_s"),
         "reachability_s": med("reachability_time_s"),
         **{k: med(k) for k in phases},
         "solver_other_s": float(np.median(other)),

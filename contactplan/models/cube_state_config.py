@@ -22,13 +22,19 @@ class CubeStateConfig:
         rnn: ``gru`` or ``lstm``, run over the chosen modes, oldest first.
         rnn_hidden: hidden width of the recurrent network (its last hidden state encodes the sequence).
         rnn_layers: stacked recurrent layers.
-        mlp_widths: hidden widths of the MLP over [pose (7), goal (goal_dim), progress (1)]; empty: none.
+        length_scale: m; positions and goal translations are divided by it before the MLP (the cube's
+            edge: they are then O(1), like the quaternion and the rotations in rad).
+        progress_input: feed ``progress`` (segments done / total) to the MLP. Off by default, as in the
+            paper's network: on a chain longer than the training tasks a progress value means another phase.
+        mlp_widths: hidden widths of the MLP over [pose (7), goal (goal_dim)(, progress (1))].
         trunk_widths: hidden widths of the MLP over [sequence code, state code] before the heads (or none).
         dropout: dropout probability after each hidden layer (and between recurrent layers), in [0, 1).
     """
 
     n_modes: int = 31
     goal_dim: int = 18
+    length_scale: float = 0.1  # m
+    progress_input: bool = False
     embed_dim: int = 16
     rnn: str = "gru"
     rnn_hidden: int = 64
@@ -42,6 +48,7 @@ class CubeStateConfig:
         ok = self.goal_dim >= TWIST_DIM and self.goal_dim % TWIST_DIM == 0
         why = f"must be a positive multiple of {TWIST_DIM} (one twist per horizon), got {self.goal_dim}"
         require(ok, "goal_dim", why)
+        require(self.length_scale > 0, "length_scale", f"must be > 0 (m), got {self.length_scale!r}")
         one_of(self, "rnn", ("gru", "lstm"))
         for key in ("mlp_widths", "trunk_widths"):
             widths = getattr(self, key)
@@ -54,5 +61,5 @@ class CubeStateConfig:
 
     @property
     def state_dim(self) -> int:
-        """Width of the MLP's input [pose, goal, progress]."""
-        return POSE_DIM + self.goal_dim + 1
+        """Width of the MLP's input [pose, goal(, progress)]."""
+        return POSE_DIM + self.goal_dim + int(self.progress_input)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import torch
 from torch import Tensor, nn
 
-from contactplan.models.cube_state_config import TWIST_DIM, CubeStateConfig
+from contactplan.models.cube_state_config import POSE_DIM, TWIST_DIM, CubeStateConfig
 
 PAD_MODE_ID = -1  # padding of ``mode_ids`` (contactplan.problems.cube.encoding.PAD_MODE_ID)
 
@@ -22,7 +22,11 @@ def mlp(in_dim: int, widths: tuple[int, ...], dropout: float) -> tuple[nn.Sequen
 
 
 class CubeStateEncoder(nn.Module):
-    """[RNN over the chosen contact modes, MLP over (pose, goal, progress)] -> (B, out_dim) features.
+    """[RNN over the chosen contact modes, MLP over (pose, goal[, progress])] -> (B, out_dim) features.
+
+    Positions and goal translations enter the MLP divided by ``length_scale`` (m); ``progress`` only with
+    ``progress_input`` (a chain longer than the training tasks has progress values that meant another
+    phase of the motion there).
 
     The batch (``contactplan.problems.cube.encoding``):
 
@@ -55,6 +59,13 @@ class CubeStateEncoder(nn.Module):
         self.c0 = nn.Parameter(torch.zeros(cfg.rnn_layers, 1, cfg.rnn_hidden)) if self.is_lstm else None
         self.state_mlp, state_width = mlp(cfg.state_dim, cfg.mlp_widths, cfg.dropout)
         self.out_dim = cfg.rnn_hidden + state_width
+        self.use_progress = cfg.progress_input
+        # lengths (m) in units of length_scale: positions and goal translations become O(1) like the rest
+        scale = torch.ones(POSE_DIM + cfg.goal_dim)
+        scale[:3] = 1.0 / cfg.length_scale
+        for j in range(cfg.goal_dim // TWIST_DIM):
+            scale[POSE_DIM + TWIST_DIM * j : POSE_DIM + TWIST_DIM * j + 3] = 1.0 / cfg.length_scale
+        self.register_buffer("input_scale", scale, persistent=False)
 
     def forward(self, batch: dict[str, Tensor]) -> Tensor:
         """(B, out_dim) features of the batch's states."""
@@ -73,9 +84,9 @@ class CubeStateEncoder(nn.Module):
             last = (lengths - 1).clamp(min=0, max=s - 1)
             at_last = out.gather(1, last.view(b, 1, 1).expand(-1, 1, out.shape[-1])).squeeze(1)
             seq_code = torch.where((lengths > 0).unsqueeze(1), at_last, init)
-        state_in = torch.cat(
-            [batch["pose"].float(), batch["goal"].float(), batch["progress"].float().unsqueeze(-1)], dim=-1
-        )
+        state_in = torch.cat([batch["pose"].float(), batch["goal"].float()], dim=-1) * self.input_scale
+        if self.use_progress:
+            state_in = torch.cat([state_in, batch["progress"].float().unsqueeze(-1)], dim=-1)
         return torch.cat([seq_code, self.state_mlp(state_in)], dim=-1)
 
 

@@ -16,7 +16,7 @@ class FeasibilityNet(nn.Module):
     """The feasibility classifier C_φ(s) of the cube search (paper sec. 3.2): logistic regression on the
     same state encoding as the policy-value network.
 
-    With the default config it has 11 489 trainable parameters (checked by
+    With the default config it has 11 457 trainable parameters (checked by
     ``tests/contracts/test_models.py``).
 
     Inputs: the batch dict of :class:`~contactplan.models.cube_state_encoder.CubeStateEncoder` (other keys,

@@ -17,7 +17,7 @@ class PolicyValueNet(nn.Module):
 
     A recurrent encoding of the chosen contact modes, concatenated with an MLP encoding of [pose, goal,
     progress] (:class:`~contactplan.models.cube_state_encoder.CubeStateEncoder`), a trunk MLP, then two
-    heads. With the default config it has 42 848 trainable parameters (checked by
+    heads. With the default config it has 42 784 trainable parameters (checked by
     ``tests/contracts/test_models.py``).
 
     Inputs: the batch dict of ``CubeStateEncoder`` plus ``legal`` (B, n_modes) bool, the modes allowed next.

@@ -30,14 +30,14 @@ B = 4
 
 # Trainable parameters of each model with its YAML's config (computed once with count_parameters and written
 # down; each model's class docstring states the same number).
-PARAMETER_COUNTS = {"policy_value": 42_848, "feasibility": 11_489}
+PARAMETER_COUNTS = {"policy_value": 42_784, "feasibility": 11_457}
 # Some other configs of the same models: (name, parameters, count).
 OTHER_COUNTS = [
-    ("policy_value", {"rnn": "lstm", "rnn_layers": 2, "rnn_hidden": 32}, 37_920),
-    ("policy_value", {"goal_dim": 6}, 42_080),  # SPEC's single goal horizon
-    ("policy_value", {"embed_dim": 8, "mlp_widths": [], "trunk_widths": []}, 17_440),
-    ("feasibility", {"rnn": "lstm", "trunk_widths": [16, 16]}, 10_225),
-    ("feasibility", {"goal_dim": 6}, 11_105),
+    ("policy_value", {"rnn": "lstm", "rnn_layers": 2, "rnn_hidden": 32}, 37_856),
+    ("policy_value", {"goal_dim": 6, "progress_input": True}, 42_080),  # the previous inputs
+    ("policy_value", {"embed_dim": 8, "mlp_widths": [], "trunk_widths": []}, 17_408),
+    ("feasibility", {"rnn": "lstm", "trunk_widths": [16, 16]}, 10_193),
+    ("feasibility", {"goal_dim": 6, "progress_input": True}, 11_105),
 ]
 
 

@@ -26,7 +26,7 @@ def test_train_policy_value_writes_metrics_a_checkpoint_and_curves(tmp_path: Pat
 
     run = run_contactplan("job=train", f"job.dataset_dir={dataset}", *SMOKE, run_dir=tmp_path / "r")
     m = run.metrics
-    assert m["train/steps"] == 8.0 and m["train/epochs"] >= 2 and m["model/parameters"] == 42848.0
+    assert m["train/steps"] == 8.0 and m["train/epochs"] >= 2 and m["model/parameters"] == 42784.0
     for key in ("val/loss", "val/policy_kl", "val/value_mse", "val/top1", "train/loss"):
         assert key in m and m[key] == m[key], key  # present and not NaN
     model, meta = load_checkpoint(tmp_path / "r" / "checkpoints" / "policy_value.pt")

@@ -12,12 +12,12 @@ N_MODES = 31
 
 def toy_targets(batch: dict[str, torch.Tensor], table: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """Target policy: softmax of ``table[last mode id]`` over the legal modes (row n_modes for the root);
-    target value: a function of progress and the goal."""
+    target value: a function of the pose and the goal (the model's inputs; progress is not one)."""
     n = batch["n_modes"]
     last = batch["mode_ids"].gather(1, (n - 1).clamp(min=0).unsqueeze(1)).squeeze(1)
     last = torch.where(n > 0, last, N_MODES)
     logits = table[last].masked_fill(~batch["legal"], float("-inf"))
-    value = torch.tanh(2.0 * batch["progress"] - 1.0 + 3.0 * batch["goal"][:, 0])
+    value = torch.tanh(20.0 * batch["pose"][:, 0] - 0.5 + 3.0 * batch["goal"][:, 0])
     return torch.softmax(logits, dim=-1), value
 
 
