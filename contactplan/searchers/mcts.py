@@ -58,6 +58,7 @@ class MCTSConfig:
     # uniform: rollout actions drawn uniformly from the legal ones; model: drawn from the model's priors
     # (falls back to uniform without a model)
     rollout_policy: str = "uniform"
+    rollout_temperature: float = 1.0  # model rollouts draw from priors^(1 / T), renormalised; T -> 0: arg-max
     # False: go on after the first feasible plan until a limit (collection of search data, Appendix B:
     # MCTS^U checks 200 candidate sequences); the result is then the best feasible plan found
     stop_at_first: bool = True
@@ -70,6 +71,7 @@ class MCTSConfig:
         one_of(self, "unvisited", ("random", "greedy"))
         one_of(self, "backup", ("mean", "max"))
         one_of(self, "rollout_policy", ("uniform", "model"))
+        positive(self, "rollout_temperature")
         at_least(self, 0, "exploration")
         depth = self.rollout_depth
         require(depth is None or depth >= 0, "rollout_depth", f"must be >= 0 or null, got {depth!r}")
@@ -113,7 +115,7 @@ class MCTS:
         self.time_limit_s = float(cfg.time_limit_s)
         self.selection, self.exploration = cfg.selection, float(cfg.exploration)
         self.rollout_depth, self.unvisited, self.backup = cfg.rollout_depth, cfg.unvisited, cfg.backup
-        self.rollout_policy = cfg.rollout_policy
+        self.rollout_policy, self.rollout_temperature = cfg.rollout_policy, float(cfg.rollout_temperature)
         self.stop_at_first, self.keep_trace = cfg.stop_at_first, cfg.keep_trace
         self.model = model
 
@@ -329,7 +331,13 @@ class MCTS:
             else:
                 ((priors, _),) = self._predict(problem, [state], [actions])
             p = np.asarray(priors, dtype=float)
-            p = p / p.sum() if actions and p.size == len(actions) and p.sum() > 0 else None
+            if actions and p.size == len(actions) and p.sum() > 0:
+                if self.rollout_temperature != 1.0:
+                    logp = np.log(np.maximum(p, 1e-300)) / self.rollout_temperature
+                    p = np.exp(logp - logp.max())
+                p = p / p.sum()
+            else:
+                p = None
             hit = self._rollout_cache[state] = (actions, p)
         return hit
 
