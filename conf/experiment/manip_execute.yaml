@@ -8,6 +8,11 @@ name: manip_execute
 trials: 10
 problem:
   contact_duration: 1
+# The planner's reachability lets a non-tip link's capsule enter the cube by up to 3 cm (the reference code's
+# bound, robot.collision_depth); such plans make the links hit the cube in physics (measured: most failures of
+# `robot.collision_depth=0.03`). Plans for execution allow 1 cm; 0 loses plans (no reachable sequence).
+robot:
+  collision_depth: 0.01
 job:
   tasks: [[S], [SC], [R], [L], [P]]
 method:

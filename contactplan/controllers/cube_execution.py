@@ -45,6 +45,9 @@ class ExecutionConfig:
     kd_position: float = 20.0  # 1/s
     kp_orientation: float = 100.0  # 1/s^2, orientation feedback (times the inertia)
     kd_orientation: float = 20.0  # 1/s
+    ki_position: float = 1000.0  # 1/s^3, closed loop: integral of the position error (times the mass)
+    ki_orientation: float = 1000.0  # 1/s^3, integral of the orientation error (times the inertia)
+    integral_limit: float = 4.0  # N, bound of the integral force (and of the integral moment times 5 cm)
     distribution: WrenchDistributionConfig = field(default_factory=WrenchDistributionConfig)
     sample_rate_hz: float = 50.0  # object pose samples written to the plan's execution section
     frame_every_s: float = 0.1  # s between rendered frames (where frames are asked for)
@@ -52,7 +55,8 @@ class ExecutionConfig:
 
     def __post_init__(self) -> None:
         at_least(self, 0, "rest_pause_s", "hold_s", "kp_position", "kd_position")
-        at_least(self, 0, "kp_orientation", "kd_orientation")
+        at_least(self, 0, "kp_orientation", "kd_orientation", "ki_position", "ki_orientation")
+        at_least(self, 0, "integral_limit")
         positive(self, "approach_s", "clearance", "sample_rate_hz", "frame_every_s")
         for key in ("retreat_fraction", "approach_fraction"):
             value = getattr(self, key)
@@ -501,6 +505,7 @@ class PlanExecutor:
         slip_ref: list[np.ndarray | None] = [None, None]
         contact_since = [-1.0, -1.0]
         mass, inertia = plan.mass, plan.inertia
+        int_p, int_r = np.zeros(3), np.zeros(3)  # closed loop: integrals of the pose errors (m s, rad s)
         zeros = np.zeros((2, 3))
         for tick in range(n_ticks + 1):
             t = tick * sim.dt
@@ -565,8 +570,12 @@ class PlanExecutor:
                 e_p, e_v = p_d - p_m, v_d - st.object_velocity
                 e_r, e_w = R_m @ log3(R_m.T @ R_d), w_d - st.object_angular_velocity
                 I_w = R_m @ inertia @ R_m.T
-                f_fb = mass * (cfg.kp_position * e_p + cfg.kd_position * e_v)
-                t_fb = I_w @ (cfg.kp_orientation * e_r + cfg.kd_orientation * e_w)
+                int_p += e_p * sim.dt
+                int_r += e_r * sim.dt
+                f_int = _clip_norm(mass * cfg.ki_position * int_p, cfg.integral_limit)
+                t_int = _clip_norm(I_w @ (cfg.ki_orientation * int_r), cfg.integral_limit * 0.05)
+                f_fb = mass * (cfg.kp_position * e_p + cfg.kd_position * e_v) + f_int
+                t_fb = I_w @ (cfg.kp_orientation * e_r + cfg.kd_orientation * e_w) + t_int
                 # the planned contact points on the measured cube; the planned forces turned with it
                 levers = np.array([R_m @ plan.points[ks, i] for i in in_contact])
                 f_ref = f_c[in_contact] @ (R_m @ R_d.T).T
@@ -672,6 +681,11 @@ class PlanExecutor:
             if k >= 0 and plan.surfaces[k, finger] >= 0:
                 return True
         return False
+
+
+def _clip_norm(v: np.ndarray, limit: float) -> np.ndarray:
+    n = float(np.linalg.norm(v))
+    return v if n <= limit else v * (limit / n)
 
 
 def _planned_on_ground(plan: ExecutionPlan, k: int, moving: bool) -> np.ndarray:

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from contactplan.config import configure, one_of, positive, require
+from contactplan.config import at_least, configure, one_of, positive, require
 from contactplan.registry import SIMULATORS
 from contactplan.robots.two_fingers import JOINT_NAMES
 from contactplan.simulators.finger_scene import (
@@ -72,9 +72,11 @@ class MuJoCoFingersConfig:
     cone: str = "elliptic"  # pyramidal | elliptic
     impratio: float = 10.0  # frictional-to-normal constraint impedance ratio (> 1: less creep)
     joint_damping: float = 0.0  # N.m.s/rad, viscous damping of each finger joint (the URDF has none)
+    noslip_iterations: int = 0  # iterations of MuJoCo's no-slip solver after the main one (0: off)
 
     def __post_init__(self) -> None:
         positive(self, "dt", "torque_limit", "impratio")
+        at_least(self, 0, "noslip_iterations")
         require(self.joint_damping >= 0, "joint_damping", f"must be >= 0, got {self.joint_damping}")
         ref = tuple(self.solref)
         ok = len(ref) == 2 and all(np.isfinite(ref)) and ref[0] >= 2 * self.dt and ref[1] > 0
@@ -101,6 +103,7 @@ class MuJoCoFingers:
         cone: friction cone, "pyramidal" or "elliptic".
         impratio: ratio of frictional to normal constraint impedance.
         joint_damping: viscous damping of each joint, N.m.s/rad.
+        noslip_iterations: iterations of MuJoCo's no-slip solver (removes the creep of soft friction).
     """
 
     def __init__(self, cfg: MuJoCoFingersConfig | None = None, **params: Any) -> None:
@@ -125,6 +128,7 @@ class MuJoCoFingers:
         spec.option.integrator = getattr(mj.mjtIntegrator, f"mjINT_{self.cfg.integrator.upper()}")
         spec.option.cone = getattr(mj.mjtCone, f"mjCONE_{self.cfg.cone.upper()}")
         spec.option.impratio = self.cfg.impratio
+        spec.option.noslip_iterations = int(self.cfg.noslip_iterations)
         spec.visual.global_.offwidth, spec.visual.global_.offheight = _OFFSCREEN_SIZE
         solref = list(self.cfg.solref)
         for geom in spec.geoms:
