@@ -2,6 +2,7 @@
 # Paper sec. 5.3: plans of the single primitives (T = 10, d = 1, MCTS^U, budget 100) executed with the eq. 3
 # impedance controller in PyBullet and MuJoCo, open loop (the paper's) and closed loop.
 #   python -m contactplan +experiment=manip_execute trials=10 [seed=1] [job.modes=[closed_loop]]
+#   [~job.simulators.mujoco] (PyBullet only) [job.plan_files=[a.json,b.json]] (execute plan files)
 defaults:
   - override /job: manip_execute
 name: manip_execute

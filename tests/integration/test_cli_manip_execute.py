@@ -58,7 +58,7 @@ def test_plan_files_of_the_wrong_format_or_with_forces_outside_the_cone_are_refu
     run = run_contactplan(
         "+experiment=manip_execute",
         f"job.plan_files=[{path}]",
-        "job.simulators={pybullet: {name: pybullet_fingers}}",
+        "~job.simulators.mujoco",
         "job.progress=false",
         run_dir=tmp_path / "b",
     )
