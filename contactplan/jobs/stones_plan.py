@@ -65,7 +65,8 @@ def stones_plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str,
     the executed motion from the simulator's offscreen renderer, where one exists) and ``plan.{md,csv}``.
     Metrics: ``plan/success`` (found, valid and, with the physics check, executed to the goal: see
     ``plan_stones_task``), ``plan/found``, ``plan/valid``, ``exec/success``, ``plan/solve_time_s``,
-    ``plan/dynamic_checks``, ``plan/jumps``, ``exec/peak_torque_Nm``.
+    ``plan/dynamic_checks``, ``plan/jumps``, ``exec/peak_torque_Nm``, ``plan/unreachable`` (1: no plan can
+    reach the goal under the pruning rules; the table's ``reason`` says why, and no search ran).
     """
     from contactplan.viz.stepping_stones import plot_terrain
 
@@ -96,6 +97,7 @@ def stones_plan_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str,
     return {
         "plan/success": float(row["success"]),
         "plan/found": float(row["found"]),
+        "plan/unreachable": float(row["status"] == "unreachable"),
         "exec/success": float("nan") if row["exec_success"] is None else float(row["exec_success"]),
         "plan/valid": float(row["valid"]),
         "plan/solve_time_s": float(row["time_s"]),

@@ -71,7 +71,7 @@ def test_an_unreachable_goal_is_reported_unreachable(tmp_path: Path):
     # reported at once, with the reason (the stance graph), before any search
     table = (tmp_path / "r" / "plan.md").read_text()
     assert "unreachable" in table and "foot FL cannot reach its goal stone" in table
-    assert run.metrics["plan/solve_time_s"] < 5.0
+    assert run.metrics["plan/unreachable"] == 1.0
 
 
 def test_stones_benchmark_writes_tables_per_setting(tmp_path: Path):

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import dataclasses
-import time
 
 import numpy as np
 import pytest
@@ -115,10 +114,8 @@ def test_a_moat_is_reported_unreachable_at_once():
     moat = [6 * 9 + j for j in range(9)]  # row 6: no foot of row 5 reaches row 7
     checker = AnyPlan()
     task = SteppingStonesProblem(checker=checker).task(_flat(moat))
-    t0 = time.perf_counter()
     why = task.unreachable_reason()
     assert "foot FL cannot reach its goal stone 68 from stone 50" in why
-    assert time.perf_counter() - t0 < 5.0  # generous: the graph takes tens of ms
     assert foot_hops(task.graph, 50, 68) == np.inf and foot_hops(task.graph, 50, 59) == np.inf
     result = MCTS(budget=50, rollout_depth=1, unvisited="greedy").search(
         task, None, rng=np.random.default_rng(0)

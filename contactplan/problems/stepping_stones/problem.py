@@ -415,9 +415,10 @@ class SteppingStonesConfig(TerrainParams):
     gate: str = "enforce"
     gate_leg_reach: float | None = 0.30  # m, hip-to-foot distance the gate allows in stance (null: off)
     # m, least leg-to-stone clearance the gate allows in stance (null: not checked; CentroidalCheckConfig)
-    gate_leg_clearance: float | None = None
+    # (0.03 m: on the 40 benchmark maps of seed 0 it rejected 156 plans, all of which failed in physics)
+    gate_leg_clearance: float | None = 0.03
     jump_cost: float = 0.1  # m added to each jump's length in the graph distance: fewer jumps first
-    twist_cost: float = 0.0  # weight of a jump's twist (feet moving unevenly) in the graph distance
+    twist_cost: float = 2.0  # weight of a jump's twist (feet moving unevenly) in the graph distance
     # plans at most this many jumps longer than the fewest from the start (null: up to max_jumps)
     max_extra_jumps: int | None = 0
     graph_scale: str = "start"  # D_max of the graph reward: the start's distance (start) | the map's (map)
