@@ -10,6 +10,10 @@ name: manip_collect
 # Training seeds: apart from the seeds tables are evaluated on (0 and the hidden ones); never evaluate here.
 seed: 1000
 trials: 25
+job:
+  # more of the chains whose feasible plans are rare (MCTS^U found 1-3 per L+P task in its 200 checks): the
+  # lift's last segments and the pivot in the air are the states a longer chain (SC+L+P) reaches
+  group_trials: {L+P: 75, SC+L: 40, SC+P: 40}
 problem:
   contact_duration: 3
 method:

@@ -26,8 +26,9 @@ DEFAULT_TASKS = [["SC", "SC"], ["SC", "L"], ["SC", "P"], ["L", "P"], ["L"], ["P"
 
 @dataclass(frozen=True, kw_only=True)
 class CollectJobConfig:
-    """Job ``collect``: ``trials`` seeded tasks per group of ``tasks``, searched by the method with its tree
-    kept (``method.searcher.keep_trace``), every visited state a sample of the dataset in ``dataset_dir``.
+    """Job ``collect``: ``trials`` seeded tasks per group of ``tasks`` (``group_trials`` for some), searched
+    by the method with its tree kept (``method.searcher.keep_trace``), every visited state (and every prefix
+    of a checked plan) a sample of the dataset in ``dataset_dir``.
 
     One shard per task (``<group>_<trial>``), so a collection that is interrupted resumes where it stopped
     (a task whose shard exists is skipped), and a multirun over ``shard`` / ``n_shards`` (joblib on one
@@ -37,6 +38,8 @@ class CollectJobConfig:
     reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "method", "trials")
     name: str = "collect"
     tasks: list[list[str]] = field(default_factory=lambda: [list(g) for g in DEFAULT_TASKS])
+    # trials of a group ("L+P": 75) instead of the run's trials (SPEC's data: 200 SC+SC, 50 SC+L, 50 SC+P)
+    group_trials: dict[str, int] = field(default_factory=dict)
     dataset_dir: str = "outputs/datasets/cube"  # the dataset folder (relative to the working directory)
     shard: int = 0  # this run does the tasks t with t % n_shards == shard
     n_shards: int = 1
@@ -52,6 +55,11 @@ class CollectJobConfig:
         for i, group in enumerate(self.tasks):
             check_primitives(list(group), f"tasks.{i}")
         counts(self, "n_shards", "max_segments", "min_visits")
+        names = {"+".join(group) for group in self.tasks}
+        for group, n in self.group_trials.items():
+            where = f"group_trials.{group}"
+            require(group in names, where, f"is not a group of tasks ({', '.join(sorted(names))})")
+            require(isinstance(n, int) and n >= 1, where, f"must be an integer >= 1, got {n!r}")
         ok = len(self.goal_horizon) >= 1 and all(isinstance(h, int) and h >= 1 for h in self.goal_horizon)
         require(ok, "goal_horizon", f"must be a list of integers >= 1, got {list(self.goal_horizon)!r}")
         at_least(self, 0, "shard")
@@ -171,7 +179,7 @@ def collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, flo
     work = [
         Trial(f"{'+'.join(prims)}_t{t:05d}", {"task": "+".join(prims), "trial": t}, (g, list(prims)))
         for g, prims in enumerate(job.tasks)
-        for t in range(int(cfg.trials))
+        for t in range(job.group_trials.get("+".join(prims), int(cfg.trials)))
         if t % job.n_shards == job.shard
     ]
     if not work:

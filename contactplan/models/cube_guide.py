@@ -16,7 +16,8 @@ torch is imported when a guide is built, never when this module is imported.
 from __future__ import annotations
 
 import time
-from collections.abc import Hashable, Sequence
+from collections.abc import Hashable, Iterator, Sequence
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -41,6 +42,8 @@ class CubeGuideConfig:
             (:func:`checkpoint_path`).
         feasibility_checkpoint: the feasibility classifier's checkpoint, or null: no gate.
         feasibility_threshold: P(feasible) below it gates the state (uniform prior, value 0), in (0, 1].
+        rollout_feasibility: in a rollout, weight each next mode's prior by the classifier's P(feasible) of
+            the state it leads to (:meth:`CubeGuide.rollout_priors`); off: the policy's priors alone.
         max_segments, goal_horizon: the :class:`CubeEncoder` of the networks; null: the one recorded in the
             policy-value checkpoint (``job=train`` records its dataset's); a value that differs from the
             recorded one is refused.
@@ -52,6 +55,7 @@ class CubeGuideConfig:
     policy_value_checkpoint: str | None = None
     feasibility_checkpoint: str | None = None
     feasibility_threshold: float = 0.5
+    rollout_feasibility: bool = True  # rollout priors weighted by the classifier's P(feasible) of each child
     max_segments: int | None = None
     goal_horizon: list[int] | None = None
     torch_threads: int = 1
@@ -180,37 +184,46 @@ class CubeGuide:
         return self.predict_batch(problem, [state], [actions])[0]
 
     def rollout_priors(self, problem: Any, state: Hashable, actions: Sequence[Any]) -> list[float]:
-        """The policy's priors over ``actions`` for a rollout step: the policy-value network alone, no gate
-        (a rollout from a state the classifier doubts still follows the policy; half the network time)."""
-        return self.predict_batch(problem, [state], [actions], gate=False)[0][0]
-
-    def predict_batch(
-        self,
-        problem: Any,
-        states: Sequence[Hashable],
-        actions: Sequence[Sequence[Any]],
-        *,
-        gate: bool = True,
-    ) -> list[tuple[list[float], float]]:
-        """:meth:`predict` of several states of one task in one network call per network (``gate=False``:
-        without the classifier)."""
+        """The priors over ``actions`` for a rollout step: the policy-value network's, no gate (a rollout
+        from a state the classifier doubts still follows the policy). With ``rollout_feasibility`` and a
+        classifier, each prior is weighted by the classifier's P(feasible) of the state the action leads to
+        (the state and its children encoded once, one call per network), so that a rollout steers clear of
+        the moves the classifier knows to fail."""
         import torch
 
-        t0 = time.perf_counter()
-        self.stats["calls"] += 1
+        actions = list(actions)
+        if not actions:
+            return []
+        weigh = self.cfg.rollout_feasibility and self.feasibility is not None
+        with self._timed(problem, len(actions) if weigh else 1):
+            children = [problem.step(state, a) for a in actions] if weigh else []
+            batch = self._batch(problem, [state, *children], [actions, *map(problem.actions, children)])
+            with torch.inference_mode():
+                logits = self.policy_value(_rows(batch, 0, 1))["policy_logits"][0].double()
+                priors = self._priors(logits, actions)
+                if weigh:
+                    logit = self.feasibility(_rows(batch, 1, None))["feasible_logit"].double()
+                    w = priors * torch.sigmoid(logit)
+                    priors = w / w.sum() if w.sum() > 0 else priors
+            return priors.tolist()
+
+    def predict_batch(
+        self, problem: Any, states: Sequence[Hashable], actions: Sequence[Sequence[Any]]
+    ) -> list[tuple[list[float], float]]:
+        """:meth:`predict` of several states of one task in one call per network."""
+        import torch
+
         actions = [list(a) for a in actions]
         out: list[tuple[list[float], float]] = [([], 0.0)] * len(states)
         todo = [i for i, a in enumerate(actions) if a]
-        self.stats["states"] += len(todo)
-        try:
-            if not todo:
-                return out
+        if not todo:
+            return out
+        with self._timed(problem, len(todo)):
             batch = self._batch(problem, [states[i] for i in todo], [actions[i] for i in todo])
             with torch.inference_mode():
                 gated = torch.zeros(len(todo), dtype=torch.bool)
-                if gate and self.feasibility is not None:
-                    p = torch.sigmoid(self.feasibility(batch)["feasible_logit"].double())
-                    gated = p < self.threshold
+                if self.feasibility is not None:
+                    gated = torch.sigmoid(self.feasibility(batch)["feasible_logit"].double()) < self.threshold
                     self.stats["gated"] += int(gated.sum())
                 net = self.policy_value(batch)
             logits, values = net["policy_logits"].double(), net["value"].double()
@@ -218,15 +231,37 @@ class CubeGuide:
                 n = len(actions[i])
                 if gated[row]:
                     out[i] = ([1.0 / n] * n, 0.0)
-                    continue
-                idx = torch.as_tensor([mode_index(a) for a in actions[i]])
-                priors = torch.softmax(logits[row, idx], dim=0)
-                if not torch.isfinite(priors).all():
-                    priors = torch.full((n,), 1.0 / n, dtype=torch.float64)
-                out[i] = (priors.tolist(), float(values[row]))
-            return out
+                else:
+                    out[i] = (self._priors(logits[row], actions[i]).tolist(), float(values[row]))
+        return out
+
+    @staticmethod
+    def _priors(logits: Any, actions: Sequence[Any]) -> Any:
+        """The softmax of a row of mode logits over ``actions`` (uniform where it is not finite)."""
+        import torch
+
+        priors = torch.softmax(logits[torch.as_tensor([mode_index(a) for a in actions])], dim=0)
+        if not torch.isfinite(priors).all():
+            priors = torch.full((len(actions),), 1.0 / len(actions), dtype=torch.float64)
+        return priors
+
+    @contextmanager
+    def _timed(self, problem: Any, n_states: int) -> Iterator[None]:
+        """Count one call over ``n_states`` states and add its time to ``stats["net_time_s"]``, less the
+        reachability checks it triggered (the task counts those in ``timing["reachability_s"]``)."""
+        timing = getattr(problem, "timing", {})
+        reach0, t0 = timing.get("reachability_s", 0.0), time.perf_counter()
+        self.stats["calls"] += 1
+        self.stats["states"] += n_states
+        try:
+            yield
         finally:
-            self.stats["net_time_s"] += time.perf_counter() - t0
+            reach = timing.get("reachability_s", 0.0) - reach0
+            self.stats["net_time_s"] += time.perf_counter() - t0 - reach
+
+
+def _rows(batch: dict[str, Any], start: int, stop: int | None) -> dict[str, Any]:
+    return {k: v[start:stop] for k, v in batch.items()}
 
 
 @MODELS.register("cube_guide", config=CubeGuideConfig)

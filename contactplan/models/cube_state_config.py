@@ -22,6 +22,9 @@ class CubeStateConfig:
         rnn: ``gru`` or ``lstm``, run over the chosen modes, oldest first.
         rnn_hidden: hidden width of the recurrent network (its last hidden state encodes the sequence).
         rnn_layers: stacked recurrent layers.
+        rnn_window: the RNN reads the last this many chosen modes (null: the encoder's whole window). The
+            next mode depends on the recent ones (the transition rules, a contact held), and the RNN's time
+            per call grows with the steps it runs: a rollout calls it once per segment.
         length_scale: m; positions and goal translations are divided by it before the MLP (the cube's
             edge: they are then O(1), like the quaternion and the rotations in rad).
         progress_input: feed ``progress`` (segments done / total) to the MLP. Off by default, as in the
@@ -39,6 +42,7 @@ class CubeStateConfig:
     rnn: str = "gru"
     rnn_hidden: int = 64
     rnn_layers: int = 1
+    rnn_window: int | None = 5
     mlp_widths: tuple[int, ...] = (64, 64)
     trunk_widths: tuple[int, ...] = (128,)
     dropout: float = 0.0
@@ -48,6 +52,8 @@ class CubeStateConfig:
         ok = self.goal_dim >= TWIST_DIM and self.goal_dim % TWIST_DIM == 0
         why = f"must be a positive multiple of {TWIST_DIM} (one twist per horizon), got {self.goal_dim}"
         require(ok, "goal_dim", why)
+        if self.rnn_window is not None:
+            counts(self, "rnn_window")
         require(self.length_scale > 0, "length_scale", f"must be > 0 (m), got {self.length_scale!r}")
         one_of(self, "rnn", ("gru", "lstm"))
         for key in ("mlp_widths", "trunk_widths"):

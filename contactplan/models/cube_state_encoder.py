@@ -24,7 +24,8 @@ def mlp(in_dim: int, widths: tuple[int, ...], dropout: float) -> tuple[nn.Sequen
 class CubeStateEncoder(nn.Module):
     """[RNN over the chosen contact modes, MLP over (pose, goal[, progress])] -> (B, out_dim) features.
 
-    Positions and goal translations enter the MLP divided by ``length_scale`` (m); ``progress`` only with
+    The RNN reads the last ``rnn_window`` chosen modes of each row (all of them where null). Positions and
+    goal translations enter the MLP divided by ``length_scale`` (m); ``progress`` only with
     ``progress_input`` (a chain longer than the training tasks has progress values that meant another
     phase of the motion there).
 
@@ -60,6 +61,7 @@ class CubeStateEncoder(nn.Module):
         self.state_mlp, state_width = mlp(cfg.state_dim, cfg.mlp_widths, cfg.dropout)
         self.out_dim = cfg.rnn_hidden + state_width
         self.use_progress = cfg.progress_input
+        self.window = cfg.rnn_window
         # lengths (m) in units of length_scale: positions and goal translations become O(1) like the rest
         scale = torch.ones(POSE_DIM + cfg.goal_dim)
         scale[:3] = 1.0 / cfg.length_scale
@@ -72,6 +74,10 @@ class CubeStateEncoder(nn.Module):
         ids = batch["mode_ids"].long()
         lengths = batch["n_modes"].long()
         b, s = ids.shape
+        if self.window is not None and s > self.window:  # the last `window` valid modes of each row
+            start = (lengths - self.window).clamp(min=0)
+            cols = (start.unsqueeze(1) + torch.arange(self.window, device=ids.device)).clamp(max=s - 1)
+            ids, lengths, s = ids.gather(1, cols), lengths.clamp(max=self.window), self.window
         valid = torch.arange(s, device=ids.device).unsqueeze(0) < lengths.unsqueeze(1)
         ids = torch.where(valid & (ids >= 0), ids, torch.full_like(ids, self.n_modes))
         h0 = self.h0.expand(-1, b, -1).contiguous()

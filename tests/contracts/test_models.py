@@ -106,7 +106,8 @@ def test_rows_are_independent_and_padding_is_ignored(name: str):
             for key in out:
                 torch.testing.assert_close(scrambled[key], out[key])
             changed = batch["mode_ids"].clone()
-            changed[1, 0] = (changed[1, 0] + 1) % model.config.n_modes  # row 1 uses its whole sequence
+            last = int(n[1]) - 1  # row 1 has a full sequence: its last mode is read in any window
+            changed[1, last] = (changed[1, last] + 1) % model.config.n_modes
             moved = model({**batch, "mode_ids": changed})
             assert any(not torch.equal(moved[key][1], out[key][1]) for key in out)
 

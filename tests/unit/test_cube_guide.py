@@ -133,6 +133,24 @@ def test_the_encoding_comes_from_the_checkpoint_and_must_match_the_networks(chec
         guide(policy_value_checkpoint=narrow)
 
 
+def test_rollout_priors_weigh_the_policy_by_the_classifier_of_each_child(checkpoints, task):
+    plain = guide(policy_value_checkpoint=checkpoints["policy_value"])
+    gated = guide(
+        policy_value_checkpoint=checkpoints["policy_value"], feasibility_checkpoint=checkpoints["feasibility"]
+    )
+    actions = list(task.actions(task.root()))
+    priors, _ = plain.predict(task, task.root(), actions)
+    np.testing.assert_allclose(plain.rollout_priors(task, task.root(), actions), priors)  # no classifier
+    weighted = np.array(gated.rollout_priors(task, task.root(), actions))
+    p = np.array(
+        [gated.p_feasible(task, task.step(task.root(), a), list(task.actions((a,)))) for a in actions]
+    )
+    np.testing.assert_allclose(weighted, np.array(priors) * p / np.sum(np.array(priors) * p), rtol=1e-5)
+    assert (
+        gated.stats["net_time_s"] > 0 and gated.stats["calls"] == 1 and gated.stats["states"] == len(actions)
+    )
+
+
 class _Fake:
     """A stand-in for a guide (not the cube guide): prior ~1 on the target's next bit, or uniform; value 0."""
 

@@ -88,3 +88,24 @@ def test_widths_given_as_lists_become_tuples_and_the_config_hashes():
     assert hash(cfg) == hash(PolicyValueConfig(mlp_widths=(8, 8), trunk_widths=()))
     with pytest.raises(ConfigError, match="method.model.hidden is not a key here"):
         MODELS.build({"name": "policy_value", "hidden": 3}, path="method.model")
+
+
+def test_the_rnn_reads_the_last_rnn_window_modes_only():
+    torch.manual_seed(0)
+    model = build_policy_value(rnn_window=3).eval()
+    batch = model.example_batch(4)
+    n = batch["n_modes"]
+    assert int(n[1]) > 3
+    older, newer = batch["mode_ids"].clone(), batch["mode_ids"].clone()
+    older[1, int(n[1]) - 4] = (older[1, int(n[1]) - 4] + 1) % N_MODES  # outside the window
+    newer[1, int(n[1]) - 3] = (newer[1, int(n[1]) - 3] + 1) % N_MODES  # its first mode
+    with torch.no_grad():
+        out = model(batch)["value"]
+        assert torch.equal(model({**batch, "mode_ids": older})["value"], out)
+        assert not torch.equal(model({**batch, "mode_ids": newer})["value"][1], out[1])
+    # a window at least as long as every row reads them all, as no window does
+    wide = build_policy_value(rnn_window=50).eval()
+    whole = build_policy_value(rnn_window=None).eval()
+    whole.load_state_dict(wide.state_dict())
+    with torch.no_grad():
+        torch.testing.assert_close(whole(batch)["value"], wide(batch)["value"])
