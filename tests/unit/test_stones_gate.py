@@ -131,3 +131,11 @@ def test_leg_clearance_finds_a_knee_over_a_stone():
     assert (
         not out.feasible and out.reason.startswith("leg clearance: ") and out.stats["leg_clearance_m"] < 0.5
     )
+
+
+def test_the_first_gate_budget_rejections_are_free():
+    task = SteppingStonesProblem(checker=Physics(), gate="enforce", gate_budget=1).task(_map(raise_goal=0.8))
+    first = task.evaluate((START, NEAR), CentroidalADMM())
+    second = task.evaluate((START, (49, 47, 31, 29), NEAR), CentroidalADMM())  # another plan, same goal
+    assert not first.feasible and not first.checked  # within the gate budget
+    assert not second.feasible and second.checked and task.gate_rejections == 2

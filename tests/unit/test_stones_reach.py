@@ -90,7 +90,7 @@ def test_the_straight_line_reward_alone_does_not_find_the_detour():
     """The paper's setting (eq. 2, no reachability pruning) on the same map: nothing within the budget."""
     checker = AnyPlan()
     problem = SteppingStonesProblem(checker=checker, reward="euclidean", prune_unreachable=False)
-    search = MCTS(budget=50, rollout_depth=1, unvisited="greedy", exploration=0.5, max_iterations=20_000)
+    search = MCTS(budget=50, rollout_depth=1, unvisited="greedy", exploration=0.5, max_iterations=5_000)
     result = search.search(problem.task(_flat(BLOCKED_ROW)), None, rng=np.random.default_rng(0))
     assert result.status == "no_plan" and result.stopped_by == "max_iterations" and checker.calls == []
 

@@ -74,11 +74,13 @@ class SteppingStonesTask:
     max_extra_jumps: int | None = None
     graph_scale: str = "start"
     gate: str = "off"
+    gate_budget: int | None = 0
     checker: Any = None
     robot: Any = None
     gate_checker: Any = None
     timing: dict[str, float] = field(default_factory=dict, repr=False)
     checks_run: int = field(default=0, repr=False)  # dynamic checks so far (for the progress log)
+    gate_rejections: int = field(default=0, repr=False)
     #: one entry per checked plan: jumps, the gate's verdict (None: no gate) and the checker's (None: not run)
     check_log: list[dict[str, Any]] = field(default_factory=list, repr=False)
     _successors: dict[Stance, tuple[Stance, ...]] = field(default_factory=dict, repr=False)
@@ -215,6 +217,7 @@ class SteppingStonesTask:
             self.timing["gate_s"] = self.timing.get("gate_s", 0.0) + float(g.time_s)
             if not g.feasible and self.gate == "enforce":
                 self.checks_run += 1
+                self.gate_rejections += 1
                 log.info(
                     "dynamic check %d: %d jumps, rejected by the gate (%s) in %.3f s",
                     self.checks_run,
@@ -222,8 +225,14 @@ class SteppingStonesTask:
                     entry["gate_reason"],
                     g.time_s,
                 )
+                # the first gate_budget rejections do not count against the search's check budget
+                free = self.gate_budget is None or self.gate_rejections <= self.gate_budget
                 return Evaluation(
-                    reward=self._failure_reward(g), feasible=False, solution=g, time_s=float(g.time_s)
+                    reward=self._failure_reward(g),
+                    feasible=False,
+                    solution=g,
+                    time_s=float(g.time_s),
+                    checked=not free,
                 )
         t1 = time.perf_counter()
         result = self.checker.check(self.terrain, jumps, solver)
@@ -417,6 +426,10 @@ class SteppingStonesConfig(TerrainParams):
     # m, least leg-to-stone clearance the gate allows in stance (null: not checked; CentroidalCheckConfig)
     # (0.03 m: on the 40 benchmark maps of seed 0 it rejected 156 plans, all of which failed in physics)
     gate_leg_clearance: float | None = 0.03
+    # gate rejections per map that do not count against the search's budget of checks (they take ms);
+    # later ones do, so that a search whose plans the gate all rejects still ends on its budget. 0: each
+    # counts (on the 4 randomised maps of seed 0 that no plan solves, 200 found no plan either)
+    gate_budget: int | None = 0
     jump_cost: float = 0.1  # m added to each jump's length in the graph distance: fewer jumps first
     twist_cost: float = 2.0  # weight of a jump's twist (feet moving unevenly) in the graph distance
     # plans at most this many jumps longer than the fewest from the start (null: up to max_jumps)
@@ -436,6 +449,8 @@ class SteppingStonesConfig(TerrainParams):
         one_of(self, "gate", GATES)
         one_of(self, "graph_scale", ("start", "map"))
         at_least(self, 0, "jump_cost", "twist_cost")
+        gb = self.gate_budget
+        require(gb is None or gb >= 0, "gate_budget", f"must be >= 0 or null, got {gb!r}")
         extra = self.max_extra_jumps
         require(extra is None or extra >= 0, "max_extra_jumps", f"must be >= 0 or null, got {extra!r}")
         reach = self.gate_leg_reach
@@ -514,6 +529,8 @@ class SteppingStonesProblem:
             on the checker's gait); "audit": both judge every plan and the checker decides (to measure
             their agreement); "off".
         gate_leg_reach: m, the gate's hip-to-foot limit (None: the ADMM alone).
+        gate_budget: gate rejections per map that do not count against the searcher's budget of checks
+            (None: none counts; the searcher's other limits end the search).
         gate_leg_clearance: m, the least clearance between a stance leg and another stone that the gate
             allows (None: not checked; ``CentroidalCheck.leg_clearance``).
         checker: the dynamic feasibility check, ``check(terrain, jumps, solver)`` returning an object with
@@ -552,6 +569,7 @@ class SteppingStonesProblem:
             "max_extra_jumps": cfg.max_extra_jumps,
             "graph_scale": cfg.graph_scale,
             "gate": cfg.gate,
+            "gate_budget": cfg.gate_budget,
         }
         self.checker, self.robot = checker, robot
         self.gate_checker = _gate_checker(checker, robot, cfg) if cfg.gate != "off" else None
