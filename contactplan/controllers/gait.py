@@ -252,6 +252,7 @@ class JumpGait:
         momentum: np.ndarray | None = None,
         momentum_weight: float = 1.0,
         momentum_lead: float = 0.1,
+        reference: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> CentroidalProblem:
         """The centroidal problem of the horizon that starts at time t0 (knots t0, t0 + dt, ...).
 
@@ -261,6 +262,9 @@ class JumpGait:
             x0: (9,) current state [c (m), ċ (m/s), L/m (m²/s)], world frame.
             mass: kg.
             n_knots: K force knots; default horizon_stances · period / knot_dt.
+            reference: the CoM reference (positions (K + 1, 3) m, velocities (K + 1, 3) m/s) at the knot
+                times, when the caller has it (an MPC computes it once per run); default
+                :meth:`com_reference`.
             momentum: (S − 1, 3) angular momentum / m (m²/s, world frame, about the CoM) to carry through
                 each flight, or None (zero everywhere). The reference holds it over the flight and over the
                 last ``momentum_lead`` s of the stance before its take-off, with the momentum weight there
@@ -283,7 +287,14 @@ class JumpGait:
         s, in_stance, _ = self._schedule(times[:-1], S)
         contact = np.repeat(in_stance[:, None], 4, axis=1)
         feet = footholds[np.where(in_stance, s, np.minimum(s + 1, S - 1))]
-        c, v = self.com_reference(footholds, times)
+        if reference is None:
+            c, v = self.com_reference(footholds, times)
+        else:
+            c, v = reference
+            if c.shape != (times.shape[0], 3) or v.shape != (times.shape[0], 3):
+                raise ValueError(
+                    f"reference must be two ({times.shape[0]}, 3) arrays, got {c.shape}, {v.shape}"
+                )
         x_ref = np.zeros((times.shape[0], 9))
         x_ref[:, :3], x_ref[:, 3:6] = c, v
         weight = None

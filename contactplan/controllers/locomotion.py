@@ -76,8 +76,9 @@ class ExecutionConfig:
     stop_off_stone: bool = True  # stop at once when a stance foot is off its planned stone
     off_stone_delay: float = 0.02  # s after a touch-down before a stance foot must be on its stone
     max_tilt: float = 1.0  # rad of base roll or pitch beyond which the robot has fallen
+    mpc_max_iters: int | None = None  # ADMM iterations of one MPC solve at most (None: the solver's)
     flight_momentum: bool = True  # plan the angular momentum that each flight needs to land level
-    flight_momentum_weight: float = 20.0  # factor of the MPC's momentum weight where it is planned
+    flight_momentum_weight: float = 1.0  # factor of the MPC's momentum weight where it is planned
     flight_momentum_lead: float = 0.1  # s before take-off from which the MPC tracks that momentum
     flight_spin_gain: float = 3.0  # factor of the base's feed-forward spin-up before take-off
     flight_momentum_gain: float = 3.0  # 1/1, feedback of the momentum error on that spin
@@ -88,6 +89,8 @@ class ExecutionConfig:
         at_least(self, 0, "stone_margin", "extra_time", "landing_blend", "off_stone_delay")
         at_least(self, 0, "flight_momentum_weight", "flight_momentum_lead")
         at_least(self, 0, "flight_spin_gain", "flight_momentum_gain")
+        ok = self.mpc_max_iters is None or (isinstance(self.mpc_max_iters, int) and self.mpc_max_iters >= 1)
+        require(ok, "mpc_max_iters", f"must be an integer >= 1 or null, got {self.mpc_max_iters!r}")
 
 
 class JumpMPCExecutor:
@@ -178,6 +181,7 @@ class JumpMPCExecutor:
         # |roll| or |pitch| > max_tilt  <=>  the base z axis's world z component < cos(max_tilt)
         self._min_up = float(np.cos(cfg.max_tilt))
         self.flight_momentum = cfg.flight_momentum
+        self.mpc_max_iters = cfg.mpc_max_iters
         self.flight_momentum_weight, self.flight_momentum_lead = (
             cfg.flight_momentum_weight,
             cfg.flight_momentum_lead,
@@ -258,6 +262,14 @@ class JumpMPCExecutor:
         feet_measured = getattr(self.controller, "feet_measured", None) is not None
         limit = robot.torque_limit
         block0 = 0
+        # The CoM reference at every knot time of every horizon (replans fall on knots) and half a knot
+        # later (half_knot_lead), once for the run.
+        n_knots = gait.horizon_stances * gait.knots_per_period
+        knot_steps = round(gait.knot_dt / dt)
+        exact = abs(gait.knot_dt / dt - knot_steps) < 1e-9 and self.replan_steps % knot_steps == 0
+        grid = gait.knot_dt * np.arange(n_steps // max(knot_steps, 1) + n_knots + 2)
+        ref_pos, ref_vel = gait.com_reference(footholds, grid)
+        ref_half = gait.com_reference(footholds, grid + 0.5 * gait.knot_dt)[0]
         # Lowest contact point (m) of each foot on its planned stone at each step: 2 cm below the top in a
         # stance from off_stone_delay after its touch-down, -inf where the test does not apply.
         s_idx, in_st, since = gait.schedule(times, len(jumps))
@@ -277,6 +289,8 @@ class JumpMPCExecutor:
                     a_now = traj(t - plan_t0)[2] if traj is not None else np.zeros(3)
                     c_plan += h * v_meas + 0.5 * h * h * a_now
                 x0 = np.concatenate([c_plan, v_meas, np.asarray(hg.angular) / mass])
+                k0 = step // knot_steps if exact else None
+                ref = None if k0 is None else (ref_pos[k0 : k0 + n_knots + 1], ref_vel[k0 : k0 + n_knots + 1])
                 problem = gait.centroidal_problem(
                     footholds,
                     t0=t,
@@ -285,15 +299,22 @@ class JumpMPCExecutor:
                     momentum=momentum,
                     momentum_weight=self.flight_momentum_weight,
                     momentum_lead=self.flight_momentum_lead,
+                    reference=ref,
                 )
                 if self.half_knot_lead:
-                    times_k = t + gait.knot_dt * np.arange(problem.x_ref.shape[0]) + 0.5 * gait.knot_dt
-                    problem.x_ref[:, :3] = gait.com_reference(footholds, times_k)[0]
+                    if k0 is None:
+                        times_k = t + gait.knot_dt * np.arange(problem.x_ref.shape[0]) + 0.5 * gait.knot_dt
+                        problem.x_ref[:, :3] = gait.com_reference(footholds, times_k)[0]
+                    else:
+                        problem.x_ref[:, :3] = ref_half[k0 : k0 + n_knots + 1]
                 warm = None
                 if plan is not None:
                     n = round(self.replan_steps * dt / gait.knot_dt)
                     warm = plan.shifted(n, x_tail=problem.x_ref[-n:]) if n else plan
-                plan = solver.solve(problem, warm_start=warm)
+                if self.mpc_max_iters is None:
+                    plan = solver.solve(problem, warm_start=warm)
+                else:
+                    plan = solver.solve(problem, warm_start=warm, max_iters=self.mpc_max_iters)
                 traj = _ForceTrajectory(
                     plan.forces,
                     mass=mass,

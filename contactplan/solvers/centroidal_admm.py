@@ -579,9 +579,16 @@ class CentroidalADMM:
 
     # ------------------------------------------------------------------ solve
     def solve(
-        self, problem: CentroidalProblem, *, warm_start: CentroidalSolution | None = None
+        self,
+        problem: CentroidalProblem,
+        *,
+        warm_start: CentroidalSolution | None = None,
+        max_iters: int | None = None,
     ) -> CentroidalSolution:
         """Solve ``problem``; ``warm_start`` (same K, shifted by the caller) seeds states, forces and dual.
+
+        ``max_iters`` caps the iterations of this call below the solver's own ``max_iters`` (an MPC that
+        re-solves every knot from the last answer can stop early; the result says whether it converged).
 
         Without a warm start the states start from ``x_ref`` (with x0), the forces share gravity among the
         stance feet and the dual is zero. For an MPC, pass ``previous.shifted(n, x_tail=problem.x_ref[-n:])``.
@@ -621,7 +628,8 @@ class CentroidalADMM:
         else:
             X, F, P = self._cold(problem, cnt)
         violation, it = np.inf, 0
-        while it < self.max_iters:
+        limit = self.max_iters if max_iters is None else min(int(max_iters), self.max_iters)
+        while it < limit:
             it += 1
             F = self._force_step(X, F, P, cnt, problem.feet, dt, g, W, bounds, problem.mu, stats)
             X = self._state_step(problem, shape, F, P, cnt, W, lo, hi, Q, xr, stats)

@@ -242,6 +242,38 @@ def test_non_convergence_is_reported_not_raised():
     sol = CentroidalADMM(max_iters=1).solve(problem)
     assert not sol.converged and sol.iterations == 1 and sol.dynamics_violation >= 1e-3
     assert_friction(sol, problem)
+    # The same cap for one call (an MPC's), the solver's own limit unchanged.
+    solver = CentroidalADMM()
+    capped = solver.solve(problem, max_iters=1)
+    assert not capped.converged and capped.iterations == 1
+    np.testing.assert_allclose(capped.forces, sol.forces)
+    assert solver.solve(problem).iterations > 1
+
+
+def test_a_planned_momentum_is_carried_through_the_flight():
+    gait = JumpGait()
+    footholds = np.stack([NOMINAL + [0.0, 0.0, 0.1]] * 3)
+    x0 = gait.rest_state(footholds)
+    momentum = np.array([[0.003, -0.002, 0.0], [0.0, 0.0, 0.0]])  # L/m through the first flight, m^2/s
+    solver = CentroidalADMM()
+    plain = gait.centroidal_problem(footholds, t0=0.0, x0=x0, mass=MASS, momentum=momentum)
+    weighted = gait.centroidal_problem(
+        footholds, t0=0.0, x0=x0, mass=MASS, momentum=momentum, momentum_weight=100.0
+    )
+    # States at t = 0.1 .. 0.45 s: the last 0.1 s of stance 0 (take-off at 0.2 s) and its flight.
+    carry = np.arange(2, 10)
+    np.testing.assert_allclose(plain.x_ref[carry, 6:], np.tile(momentum[0], (8, 1)))
+    assert not plain.x_ref[[0, 1, 10, 11], 6:].any()  # zero before the lead and after the landing
+    assert plain.momentum_weight is not None and set(plain.momentum_weight[carry]) == {1.0}
+    assert set(weighted.momentum_weight[carry]) == {100.0} and weighted.momentum_weight[1] == 1.0
+    for problem in (plain, weighted):
+        sol = solver.solve(problem)
+        assert sol.converged
+        # The flight carries the planned momentum (it cannot change in flight: no contact).
+        assert np.abs(sol.x[4:10, 6:] - momentum[0]).max() < 0.15 * np.abs(momentum[0]).max()
+    # Without the plan the momentum stays at zero through the flight.
+    zero = solver.solve(gait.centroidal_problem(footholds, t0=0.0, x0=x0, mass=MASS))
+    assert np.abs(zero.x[4:10, 6:]).max() < 1e-4
 
 
 @pytest.mark.parametrize(
