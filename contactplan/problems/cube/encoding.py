@@ -56,6 +56,10 @@ _MODE_ARRAY = np.array(MODES, dtype=np.int8)  # (31, 2)
 
 def mode_index(mode: Sequence[int]) -> int:
     """Position 0..30 of ``mode`` (a pair of surface ids, FREE = -1) in :data:`MODES`."""
+    try:
+        return _INDEX[mode]  # type: ignore[index]  # the usual case: a tuple of ints
+    except (KeyError, TypeError):
+        pass
     key = tuple(int(s) for s in mode)
     try:
         return _INDEX[key]

@@ -52,6 +52,7 @@ class CubeTask:
     _reach: dict[int, np.ndarray] = field(default_factory=dict, repr=False)
     _reach_warm_start: dict = field(default_factory=dict, repr=False)  # the robot's, for this task only
     _can_break: np.ndarray | None = field(default=None, repr=False)
+    _actions: dict[tuple[int, Mode], tuple[Mode, ...]] = field(default_factory=dict, repr=False)
 
     def __post_init__(self) -> None:
         zero_acc = self.trajectory.zero_acceleration()
@@ -70,16 +71,22 @@ class CubeTask:
         return len(state) >= self.n_segments
 
     def actions(self, state: tuple[Mode, ...]) -> Sequence[Mode]:
+        """The modes allowed next: the transition rules from the last mode, filtered by reachability in
+        the next segment (they depend on the segment and the last mode only: cached on those)."""
         if self.is_terminal(state):
             return ()
         seg = len(state)
         prev = state[-1] if state else (FREE,) * self.n_fingers
-        reach = self.reachable(seg)
-        return [
-            m
-            for m in successors(prev, bool(self._can_break[seg]), self.box.n_surfaces)
-            if all(s == FREE or reach[i, s] for i, s in enumerate(m))
-        ]
+        key = (seg, prev)
+        hit = self._actions.get(key)
+        if hit is None:
+            reach = self.reachable(seg)
+            hit = self._actions[key] = tuple(
+                m
+                for m in successors(prev, bool(self._can_break[seg]), self.box.n_surfaces)
+                if all(s == FREE or reach[i, s] for i, s in enumerate(m))
+            )
+        return list(hit)
 
     def step(self, state: tuple[Mode, ...], action: Mode) -> tuple[Mode, ...]:
         return (*state, action)
