@@ -383,10 +383,10 @@ class JumpMPCExecutor:
                 forces=forces_b[i],
             )
             t_wbc += time.perf_counter() - t0
-            if not np.all(np.isfinite(tau)):
+            top = float(np.abs(tau).max())
+            if not np.isfinite(top):  # a NaN or inf torque makes the peak non-finite
                 reason, detail = "controller", f"non-finite torques at t = {t:.3f} s"
                 break
-            top = float(np.abs(tau).max())
             if top > limit:
                 tau = np.clip(tau, -limit, limit)
                 top = limit

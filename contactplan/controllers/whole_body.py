@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from math import sqrt
+from math import isfinite, sqrt
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -379,9 +379,9 @@ class WholeBodyController:
         if feedforward:
             a_des = np.array([ax_b, ay_b, az_b, 0.0, 0.0, 0.0, *qdd_des])
             tau += pin.rnea(model, self._data, q, v, a_des)[6:]
-        if not np.all(np.isfinite(tau)):
+        peak = float(np.abs(tau).max())  # NaN or inf in any torque makes the peak non-finite
+        if not isfinite(peak):
             _raise_non_finite(locals())
-        peak = float(np.abs(tau).max())
         self.peak_torque = max(self.peak_torque, peak)
         limit = robot.torque_limit
         if peak > limit:
