@@ -9,6 +9,7 @@
 defaults:
   - /method@job.methods.miqp: miqp
   - /method@job.methods.mcts_u: mcts_u
+  - /method@job.methods.learned_mcts: learned_mcts   # the guide shipped in checkpoints/ (make guide)
   - override /job: compare
   - override /method: null      # the methods are job.methods; a top-level method.* override is refused
 name: table1
@@ -37,4 +38,8 @@ job:
     mcts_u:
       searcher:
         budget: 100            # checks: decides (deterministic); those runs needed at most 18
+        time_limit_s: 60.0     # s, safety net
+    learned_mcts:
+      searcher:
+        budget: 100            # checks: decides (deterministic), as for MCTS^U
         time_limit_s: 60.0     # s, safety net

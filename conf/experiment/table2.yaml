@@ -11,6 +11,7 @@
 defaults:
   - /method@job.methods.miqp: miqp
   - /method@job.methods.mcts_u: mcts_u
+  - /method@job.methods.learned_mcts: learned_mcts   # the guide shipped in checkpoints/ (make guide)
   - override /job: compare
   - override /method: null      # the methods are job.methods; a top-level method.* override is refused
 name: table2
@@ -45,4 +46,9 @@ job:
       searcher:
         budget: 100000         # checks: no budget; the iterations decide, as in manip_long_horizon
         max_iterations: 2400   # = 60 s at 40 it/s (see manip_long_horizon.yaml); 19 at most were needed
+        time_limit_s: 240.0    # s, safety net
+    learned_mcts:
+      searcher:
+        budget: 100000         # checks: no budget; the iterations decide, as for MCTS^U
+        max_iterations: 2400
         time_limit_s: 240.0    # s, safety net
