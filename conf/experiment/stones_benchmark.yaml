@@ -1,6 +1,9 @@
 # @package _global_
 # The search's success rate and time to the first feasible plan on `trials` seeded maps per setting.
 #   python -m contactplan +experiment=stones_benchmark trials=20
+# Writes summary, timing (reach_s, gate_s, physics_rtf, ...), trials and gate (the gate's confusion matrix
+# against physics; job.gate_audit rejected plans per map also run in physics, outside the timed search).
+# A map no plan can reach is reported `unreachable` with its reason, before any search.
 defaults:
   - /simulator: pybullet
   - /checker: physics
