@@ -78,7 +78,8 @@ class ExecutionConfig:
     max_tilt: float = 1.0  # rad of base roll or pitch beyond which the robot has fallen
     mpc_max_iters: int | None = None  # ADMM iterations of one MPC solve at most (None: the solver's)
     flight_momentum: bool = True  # plan the angular momentum that each flight needs to land level
-    flight_momentum_weight: float = 1.0  # factor of the MPC's momentum weight where it is planned
+    # factor of the MPC's momentum weight where it is planned (1 lost 3 of 40 alpha = 1 plans in PyBullet)
+    flight_momentum_weight: float = 20.0
     flight_momentum_lead: float = 0.1  # s before take-off from which the MPC tracks that momentum
     flight_spin_gain: float = 3.0  # factor of the base's feed-forward spin-up before take-off
     flight_momentum_gain: float = 3.0  # 1/1, feedback of the momentum error on that spin
