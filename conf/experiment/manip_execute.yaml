@@ -12,6 +12,8 @@ problem:
 # The planner's reachability lets a non-tip link's capsule enter the cube by up to 3 cm (the reference code's
 # bound, robot.collision_depth); such plans make the links hit the cube in physics (measured: most failures of
 # `robot.collision_depth=0.03`). Plans for execution allow 1 cm; 0 loses plans (no reachable sequence).
+# Measured (seed 0, trials=10, 2 shared CPU cores, 15.5 min): closed loop 90-100 % per primitive in both
+# simulators; with collision_depth 0.03, 30-100 %, 56 of its 60 failures with a link on the cube.
 robot:
   collision_depth: 0.01
 job:

@@ -126,3 +126,21 @@ def test_push_out_keeps_paths_clear_of_the_cube() -> None:
         assert np.linalg.norm(np.maximum(d, 0.0)) + min(d.max(), 0.0) == pytest.approx(0.04, abs=1e-6)
     far = np.array([0.0, 0.2, 0.0])
     np.testing.assert_array_equal(push_out(far, half, 0.04), far)
+
+
+def test_the_distribution_never_pulls_and_an_unknown_mode_is_refused(plan: dict) -> None:
+    dist = WrenchDistribution(WrenchDistributionConfig(), mu=0.8)
+    normal = np.array([[0.0, -1.0, 0.0]])  # a finger on the +y face pushes along -y
+    tangents = np.array([[[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]]])
+    pull = np.array([0.0, 3.0, 0.0, 0.0, 0.0, 0.0])  # asks for +y: only a pull could make it
+    f = dist.solve(np.array([[0.0, 0.05, 0.0]]), normal, tangents, pull, np.zeros((1, 3)))
+    assert f[0] @ normal[0] == pytest.approx(WrenchDistributionConfig().min_normal_force, abs=1e-4)
+    assert cone_violation(f[0], normal[0], 0.8) == 0.0
+    from contactplan.controllers.cube_execution import PlanExecutor, SuccessConfig
+    from contactplan.controllers.impedance import ImpedanceController
+    from contactplan.robots.two_fingers import TwoFingerPlatform
+
+    robot = TwoFingerPlatform()
+    executor = PlanExecutor(robot, ImpedanceController(robot=robot), ExecutionConfig(), SuccessConfig())
+    with pytest.raises(ValueError, match="mode must be one of open_loop, closed_loop"):
+        executor.run(ExecutionPlan.from_plan(plan), sim=None, mode="teleop", simulator_name="none")
