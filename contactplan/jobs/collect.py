@@ -38,7 +38,8 @@ class CollectJobConfig:
     reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "method", "trials")
     name: str = "collect"
     tasks: list[list[str]] = field(default_factory=lambda: [list(g) for g in DEFAULT_TASKS])
-    # trials of a group ("L+P": 75) instead of the run's trials (SPEC's data: 200 SC+SC, 50 SC+L, 50 SC+P)
+    # trials of a group ("L+P": 75) instead of the run's trials (SPEC's data: 200 SC+SC, 50 SC+L, 50 SC+P);
+    # entries for groups that are not in tasks are unused
     group_trials: dict[str, int] = field(default_factory=dict)
     dataset_dir: str = "outputs/datasets/cube"  # the dataset folder (relative to the working directory)
     shard: int = 0  # this run does the tasks t with t % n_shards == shard
@@ -55,10 +56,9 @@ class CollectJobConfig:
         for i, group in enumerate(self.tasks):
             check_primitives(list(group), f"tasks.{i}")
         counts(self, "n_shards", "max_segments", "min_visits")
-        names = {"+".join(group) for group in self.tasks}
-        for group, n in self.group_trials.items():
+        for group, n in self.group_trials.items():  # a group not in tasks is allowed (and unused)
             where = f"group_trials.{group}"
-            require(group in names, where, f"is not a group of tasks ({', '.join(sorted(names))})")
+            check_primitives(str(group).split("+"), where)
             require(isinstance(n, int) and n >= 1, where, f"must be an integer >= 1, got {n!r}")
         ok = len(self.goal_horizon) >= 1 and all(isinstance(h, int) and h >= 1 for h in self.goal_horizon)
         require(ok, "goal_horizon", f"must be a list of integers >= 1, got {list(self.goal_horizon)!r}")

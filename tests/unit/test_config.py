@@ -87,3 +87,15 @@ def test_a_mapping_given_replaces_its_default():
     job = make_config(StonesBenchmarkJobConfig, {"settings": {"alpha0": {"alpha_xy": 0.0}}}, path="job")
     assert job.settings == {"alpha0": {"alpha_xy": 0.0}}  # the default "randomised" is not added back
     assert set(make_config(StonesBenchmarkJobConfig, {}, path="job").settings) == {"alpha0", "randomised"}
+
+
+def test_collect_group_trials_are_checked_and_groups_outside_the_tasks_are_unused():
+    from contactplan.config import make_config
+    from contactplan.jobs.collect import CollectJobConfig
+
+    cfg = make_config(CollectJobConfig, {"tasks": [["S"]], "group_trials": {"L+P": 3}}, path="job")
+    assert cfg.group_trials == {"L+P": 3}
+    with pytest.raises(ConfigError, match=r"^job\.group_trials\.L\+X"):
+        make_config(CollectJobConfig, {"group_trials": {"L+X": 3}}, path="job")
+    with pytest.raises(ConfigError, match=r"^job\.group_trials\.L\+P must be an integer >= 1"):
+        make_config(CollectJobConfig, {"group_trials": {"L+P": 0}}, path="job")
