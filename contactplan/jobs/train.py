@@ -244,7 +244,12 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
     )
     callbacks: list[Any] = [best]
     if job.patience is not None:
-        callbacks.append(EarlyStopping(monitor="val/loss", mode="min", patience=job.patience))
+        # judged after each validation only (a run cut by max_steps mid-epoch has no val/loss at its end)
+        callbacks.append(
+            EarlyStopping(
+                monitor="val/loss", mode="min", patience=job.patience, check_on_train_epoch_end=False
+            )
+        )
     steps_per_epoch = math.ceil(len(data.train_set) / job.batch_size)
     trainer = pl.Trainer(
         accelerator=job.accelerator,

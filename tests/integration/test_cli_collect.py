@@ -23,10 +23,11 @@ def _manifest(root: Path) -> list[str]:
 
 def test_collect_writes_a_shard_per_task_and_a_rerun_resumes(tmp_path: Path):
     data = tmp_path / "data"
-    args = [*TINY, "trials=2", "job.tasks=[[S],[SC,L]]", f"job.dataset_dir={data}"]
+    # SC+SC: a group the experiment's job.group_trials does not name, so trials decides for both groups
+    args = [*TINY, "trials=2", "job.tasks=[[S],[SC,SC]]", f"job.dataset_dir={data}"]
     run = run_contactplan(*args, run_dir=tmp_path / "r")
     assert run.metrics["collect/tasks_run"] == 4.0 and run.metrics["collect/samples"] > 0
-    assert _manifest(data) == sorted(["S_t00000", "S_t00001", "SC-L_t00000", "SC-L_t00001"])
+    assert _manifest(data) == sorted(["S_t00000", "S_t00001", "SC-SC_t00000", "SC-SC_t00001"])
     from contactplan.learning.shards import ShardDataset
 
     dataset = ShardDataset(data)

@@ -38,10 +38,11 @@ BASE = [
 NO_MIQP = ["~method@job.methods.miqp", "~job.methods.miqp"]
 if HAVE_MIQP:
     TINY = [*BASE, "job.methods.miqp.searcher.time_limit_s=30"]
-    METHODS = ["miqp", "mcts_u", "rs"]
+    METHODS = ["miqp", "mcts_u", "learned_mcts", "rs"]  # learned_mcts: the guide shipped in checkpoints/
 else:
     TINY = [*BASE, *NO_MIQP]
-    METHODS = ["mcts_u", "rs"]
+    METHODS = ["mcts_u", "learned_mcts", "rs"]
+NO_LEARNED = ["~method@job.methods.learned_mcts", "~job.methods.learned_mcts"]
 # what a trial's outcome is, leaving out its wall-clock times
 OUTCOME = [
     "method",
@@ -71,6 +72,7 @@ def test_table1_writes_the_table_metrics_plot_and_plans_that_pass_the_checker(tm
     assert "| S | MCTS^U | 1 |" in md and "| R | RS | 1 |" in md and md in run.stdout
     for group in ("S", "R"):
         assert run.metrics[f"mcts_u/{group}/success_rate"] == 1.0
+        assert run.metrics[f"learned_mcts/{group}/success_rate"] == 1.0
         assert run.metrics[f"mcts_u/{group}/force_err_mean_N"] <= 0.005
         assert run.metrics[f"rs/{group}/trials"] == 1.0
     assert run.metrics["all/trials"] == 2 * len(METHODS)
@@ -100,7 +102,7 @@ def test_table1_writes_the_table_metrics_plot_and_plans_that_pass_the_checker(tm
 
 
 def test_two_shards_in_a_joblib_multirun_and_gather_reproduce_a_single_run(tmp_path: Path):
-    args = [*BASE, *NO_MIQP, "trials=3"]  # the MIQP's plans are covered above; here the shards matter
+    args = [*BASE, *NO_MIQP, *NO_LEARNED, "trials=3"]  # the MIQP's and the learned plans are covered above
     single = run_contactplan(*args, run_dir=tmp_path / "single")
     sweep = tmp_path / "multirun"
     run_contactplan(
