@@ -20,7 +20,8 @@ from contactplan.simulators.finger_scene import (
     check_reset,
     finger_urdf_text,
 )
-from contactplan.simulators.mujoco_sim import _OFFSCREEN_SIZE, _import_mujoco, _quat_matrix
+from contactplan.simulators.mujoco_sim import _import_mujoco, _quat_matrix
+from contactplan.simulators.offscreen import OFFSCREEN_SIZE, MuJoCoOffscreen
 
 if TYPE_CHECKING:
     from contactplan.robots.two_fingers import TwoFingerPlatform
@@ -86,7 +87,7 @@ class MuJoCoFingersConfig:
 
 
 @SIMULATORS.register("mujoco_fingers", config=MuJoCoFingersConfig)
-class MuJoCoFingers:
+class MuJoCoFingers(MuJoCoOffscreen):
     """MuJoCo physics of the two-finger platform: a ground plane, a box with a free joint, two FingerPro.
 
     Both fingers come from ``finger_urdf_text`` (tip collision: a 1 cm sphere), merged into one URDF at the
@@ -129,7 +130,7 @@ class MuJoCoFingers:
         spec.option.cone = getattr(mj.mjtCone, f"mjCONE_{self.cfg.cone.upper()}")
         spec.option.impratio = self.cfg.impratio
         spec.option.noslip_iterations = int(self.cfg.noslip_iterations)
-        spec.visual.global_.offwidth, spec.visual.global_.offheight = _OFFSCREEN_SIZE
+        spec.visual.global_.offwidth, spec.visual.global_.offheight = OFFSCREEN_SIZE
         solref = list(self.cfg.solref)
         for geom in spec.geoms:
             if not (geom.contype or geom.conaffinity):
@@ -281,40 +282,6 @@ class MuJoCoFingers:
                 continue
             out.append(FingerContact(finger, link, other, pos, sign * on_2))
         return out
-
-    def render(
-        self, *, width: int, height: int, target: np.ndarray, distance: float, yaw: float, pitch: float
-    ) -> np.ndarray | None:
-        """(height, width, 3) uint8 image with ``mujoco.Renderer``, or None where no GL context exists."""
-        d = self._require()
-        if not 1 <= int(width) <= _OFFSCREEN_SIZE[0] or not 1 <= int(height) <= _OFFSCREEN_SIZE[1]:
-            raise ValueError(f"width and height must be within 1..{_OFFSCREEN_SIZE}, got {width} x {height}")
-        if self._render_failed:
-            return None
-        key = (int(width), int(height))
-        try:
-            if key not in self._renderers:
-                self._renderers[key] = self._mj.Renderer(self.model, height=key[1], width=key[0])
-            renderer = self._renderers[key]
-            camera = self._mj.MjvCamera()
-            camera.lookat[:] = np.asarray(target, dtype=float)
-            camera.distance, camera.azimuth, camera.elevation = float(distance), float(yaw), float(pitch)
-            renderer.update_scene(d, camera=camera)
-            return np.asarray(renderer.render(), dtype=np.uint8).copy()
-        except Exception as err:  # no GL context (EGL/OSMesa/GLFW missing): rendering is optional
-            log.warning("MuJoCo offscreen rendering is unavailable (%s); render() returns None", err)
-            self._render_failed = True
-            return None
-
-    def close(self) -> None:
-        """Free the renderers and drop the model; ``load`` must be called again before any other use."""
-        for renderer in self._renderers.values():
-            try:
-                renderer.close()
-            except Exception:  # a renderer whose context failed has nothing to free
-                pass
-        self._renderers.clear()
-        self.model = self.data = None
 
 
 def half_z(scene: CubeScene) -> float:

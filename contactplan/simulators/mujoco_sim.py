@@ -15,6 +15,7 @@ import numpy as np
 from contactplan.config import configure, one_of, positive, require
 from contactplan.registry import SIMULATORS
 from contactplan.simulators.base import Contact, check_scene, check_state, check_torque
+from contactplan.simulators.offscreen import OFFSCREEN_SIZE, MuJoCoOffscreen
 
 if TYPE_CHECKING:
     from contactplan.robots.solo12 import Solo12
@@ -23,7 +24,6 @@ log = logging.getLogger(__name__)
 
 _INTEGRATORS = ("euler", "implicitfast", "implicit", "rk4")
 _CONES = ("pyramidal", "elliptic")
-_OFFSCREEN_SIZE = (1920, 1080)  # largest render size, pixels (MuJoCo's offscreen buffer)
 
 
 def _import_mujoco() -> Any:
@@ -68,7 +68,7 @@ class MuJoCoConfig:
 
 
 @SIMULATORS.register("mujoco", config=MuJoCoConfig)
-class MuJoCoSimulator:
+class MuJoCoSimulator(MuJoCoOffscreen):
     """MuJoCo physics of Solo12 on a floor and cylindrical stones.
 
     The model is built with ``mujoco.MjSpec`` from ``Solo12.simulation_urdf`` (sphere feet of
@@ -112,7 +112,7 @@ class MuJoCoSimulator:
         spec.option.timestep = self.dt
         spec.option.integrator = getattr(mj.mjtIntegrator, f"mjINT_{self.integrator.upper()}")
         spec.option.cone = getattr(mj.mjtCone, f"mjCONE_{self.cone.upper()}")
-        spec.visual.global_.offwidth, spec.visual.global_.offheight = _OFFSCREEN_SIZE
+        spec.visual.global_.offwidth, spec.visual.global_.offheight = OFFSCREEN_SIZE
 
         friction = [self.friction, 0.005, 0.0001]
         for geom in spec.geoms:
@@ -265,37 +265,3 @@ class MuJoCoSimulator:
                 raise ValueError(f"links: unknown link '{name}'; known: {sorted(self._link_body)}")
             out.append(d.xpos[self._link_body[name]].copy())
         return np.asarray(out, dtype=float)
-
-    def render(
-        self, *, width: int, height: int, target: np.ndarray, distance: float, yaw: float, pitch: float
-    ) -> np.ndarray | None:
-        """(height, width, 3) uint8 image with ``mujoco.Renderer``, or None where no GL context exists."""
-        d = self._require()
-        if not 1 <= int(width) <= _OFFSCREEN_SIZE[0] or not 1 <= int(height) <= _OFFSCREEN_SIZE[1]:
-            raise ValueError(f"width and height must be within 1..{_OFFSCREEN_SIZE}, got {width} x {height}")
-        if self._render_failed:
-            return None
-        key = (int(width), int(height))
-        try:
-            if key not in self._renderers:
-                self._renderers[key] = self._mj.Renderer(self.model, height=key[1], width=key[0])
-            renderer = self._renderers[key]
-            camera = self._mj.MjvCamera()
-            camera.lookat[:] = np.asarray(target, dtype=float)
-            camera.distance, camera.azimuth, camera.elevation = float(distance), float(yaw), float(pitch)
-            renderer.update_scene(d, camera=camera)
-            return np.asarray(renderer.render(), dtype=np.uint8).copy()
-        except Exception as err:  # no GL context (EGL/OSMesa/GLFW missing): rendering is optional
-            log.warning("MuJoCo offscreen rendering is unavailable (%s); render() returns None", err)
-            self._render_failed = True
-            return None
-
-    def close(self) -> None:
-        """Free the renderers and drop the model; ``load`` must be called again before any other use."""
-        for renderer in self._renderers.values():
-            try:
-                renderer.close()
-            except Exception:  # a renderer whose context failed has nothing to free
-                pass
-        self._renderers.clear()
-        self.model = self.data = None

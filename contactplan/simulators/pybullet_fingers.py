@@ -20,6 +20,7 @@ from contactplan.simulators.finger_scene import (
     check_reset,
     finger_urdf_text,
 )
+from contactplan.simulators.offscreen import PyBulletOffscreen
 from contactplan.simulators.pybullet_sim import _quiet_c_output
 
 if TYPE_CHECKING:
@@ -51,7 +52,7 @@ class PyBulletFingersConfig:
 
 
 @SIMULATORS.register("pybullet_fingers", config=PyBulletFingersConfig)
-class PyBulletFingers:
+class PyBulletFingers(PyBulletOffscreen):
     """PyBullet physics of the two-finger platform: the ground, a box and two fixed-base FingerPro fingers.
 
     Each finger is its own fixed-base body loaded from ``finger_urdf_text`` (tip collision: a 1 cm sphere)
@@ -67,6 +68,8 @@ class PyBulletFingers:
         contact_erp: error reduction of contact constraints.
         joint_damping: viscous damping of each joint, N.m.s/rad.
     """
+
+    _far_m = 5.0  # m, the far clipping plane of its frames (a 30 cm scene)
 
     def __init__(self, cfg: PyBulletFingersConfig | None = None, **params: Any) -> None:
         cfg = configure(PyBulletFingersConfig, cfg, params)
@@ -243,30 +246,3 @@ class PyBulletFingers:
                 )
             )
         return out
-
-    def render(
-        self, *, width: int, height: int, target: np.ndarray, distance: float, yaw: float, pitch: float
-    ) -> np.ndarray | None:
-        """(height, width, 3) uint8 image from PyBullet's software renderer (works in DIRECT mode)."""
-        p = self._require()
-        if int(width) < 1 or int(height) < 1:
-            raise ValueError(f"width and height must be >= 1 pixel, got {width} x {height}")
-        view = p.computeViewMatrixFromYawPitchRoll(
-            cameraTargetPosition=np.asarray(target, dtype=float).tolist(),
-            distance=float(distance),
-            yaw=float(yaw),
-            pitch=float(pitch),
-            roll=0.0,
-            upAxisIndex=2,
-        )
-        proj = p.computeProjectionMatrixFOV(fov=60.0, aspect=width / height, nearVal=0.01, farVal=5.0)
-        _, _, rgba, _, _ = p.getCameraImage(
-            int(width), int(height), view, proj, renderer=self._pb.ER_TINY_RENDERER
-        )
-        return np.asarray(rgba, dtype=np.uint8).reshape(int(height), int(width), 4)[..., :3].copy()
-
-    def close(self) -> None:
-        """Disconnect this instance's PyBullet client."""
-        if self._client is not None:
-            self._client.disconnect()
-            self._client = None

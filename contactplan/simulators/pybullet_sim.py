@@ -16,6 +16,7 @@ import numpy as np
 from contactplan.config import at_least, configure, positive, require
 from contactplan.registry import SIMULATORS
 from contactplan.simulators.base import Contact, check_scene, check_state, check_torque
+from contactplan.simulators.offscreen import PyBulletOffscreen
 
 if TYPE_CHECKING:
     from contactplan.robots.solo12 import Solo12
@@ -79,7 +80,7 @@ class PyBulletConfig:
 
 
 @SIMULATORS.register("pybullet", config=PyBulletConfig)
-class PyBulletSimulator:
+class PyBulletSimulator(PyBulletOffscreen):
     """PyBullet physics of Solo12 on a floor and cylindrical stones, one private DIRECT client per instance.
 
     The robot is the URDF of ``Solo12.simulation_urdf`` (sphere feet of ``foot_radius``); its 12 revolute
@@ -306,30 +307,3 @@ class PyBulletSimulator:
             else:
                 out.append(p.getLinkState(self._robot_id, index, computeForwardKinematics=True)[4])
         return np.asarray(out, dtype=float)
-
-    def render(
-        self, *, width: int, height: int, target: np.ndarray, distance: float, yaw: float, pitch: float
-    ) -> np.ndarray | None:
-        """(height, width, 3) uint8 image from PyBullet's software renderer (works in DIRECT mode)."""
-        p = self._require()
-        if int(width) < 1 or int(height) < 1:
-            raise ValueError(f"width and height must be >= 1 pixel, got {width} x {height}")
-        view = p.computeViewMatrixFromYawPitchRoll(
-            cameraTargetPosition=np.asarray(target, dtype=float).tolist(),
-            distance=float(distance),
-            yaw=float(yaw),
-            pitch=float(pitch),
-            roll=0.0,
-            upAxisIndex=2,
-        )
-        proj = p.computeProjectionMatrixFOV(fov=60.0, aspect=width / height, nearVal=0.01, farVal=20.0)
-        _, _, rgba, _, _ = p.getCameraImage(
-            int(width), int(height), view, proj, renderer=self._pb.ER_TINY_RENDERER
-        )
-        return np.asarray(rgba, dtype=np.uint8).reshape(int(height), int(width), 4)[..., :3].copy()
-
-    def close(self) -> None:
-        """Disconnect this instance's PyBullet client."""
-        if self._client is not None:
-            self._client.disconnect()
-            self._client = None
