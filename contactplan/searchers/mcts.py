@@ -324,8 +324,8 @@ class MCTS:
             actions = list(problem.actions(state))
             if node is not None and node.guide is not None:
                 priors = node.guide[0]
-            elif not actions:
-                priors = []
+            elif len(actions) <= 1:  # nothing to choose (a held contact in a moving segment): no model call
+                priors = [1.0] * len(actions)
             elif hasattr(self.model, "rollout_priors"):
                 priors = self.model.rollout_priors(problem, state, actions)
             else:
