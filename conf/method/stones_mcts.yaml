@@ -11,8 +11,8 @@ defaults:
 label: MCTS
 # Limits: the budget (dynamic checks) or the iterations end a search (both deterministic); the experiments'
 # time_limit_s is a safety net. 1 000 000 iterations = the benchmark's former 90 s at 10-13 k it/s (measured
-# with the straight-line search, 2026-12-15, this 2-core box); the graph search prunes every stance that
-# cannot reach the goal in time, and its searches end on the check budget or a plan well before it.
+# with the straight-line search, 2026-12-15, this 2-core box); the graph search also prunes every stance from
+# which the goal is beyond the horizon.
 searcher:
   budget: 50                 # dynamic checks
   rollout_depth: 1
