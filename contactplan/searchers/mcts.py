@@ -125,7 +125,7 @@ class MCTS:
         stats = {"check_time_s": 0.0, "cache_hits": 0.0, "nodes": 1.0, "dead_ends": 0.0}
         n_checks = 0  # evaluations that ran the solver (the budget unit)
         root = Node(problem.root())
-        self._rollout_cache: dict[Hashable, tuple[list[Any], list[float]]] = {}
+        self._rollout_cache: dict[Hashable, tuple[list[Any], np.ndarray | None]] = {}  # state -> (actions, p)
         model_t0 = self._model_time()
         best: tuple[float, Hashable | None] = (-math.inf, None)
         found: Hashable | None = None
