@@ -414,14 +414,9 @@ class JumpMPCExecutor:
             feet_now = self.controller.feet_measured if feet_measured else self._feet(q, data)
             if self.stop_off_stone and (feet_now[:, 2] < lowest[step]).any():
                 stance = int(s_idx[step])
-                off = self._off_stone(terrain, feet_now, footholds[stance])
+                off = self._off_stone(terrain, feet_now, footholds[stance], jumps[stance], stance, t)
                 if off is not None:
-                    foot, what = off
-                    reason = "foot off its stone"
-                    detail = (
-                        f"foot {robot.FEET[foot]} {what} its stone {jumps[stance][foot]} in stance {stance}"
-                        f" at t = {t:.3f} s"
-                    )
+                    reason, detail = "foot off its stone", off
                     break
             if feet_now[:, 2].min() < low_z:
                 foot = int(np.argmin(feet_now[:, 2]))
@@ -447,14 +442,9 @@ class JumpMPCExecutor:
                 continue
             stance, in_stance, _ = gait.phase(t, len(jumps))
             if settled[step]:
-                off = self._off_stone(terrain, feet_now, footholds[stance])
+                off = self._off_stone(terrain, feet_now, footholds[stance], jumps[stance], stance, t)
                 if off is not None:
-                    foot, what = off
-                    reason = "foot off its stone"
-                    detail = (
-                        f"foot {robot.FEET[foot]} {what} its stone {jumps[stance][foot]} in stance {stance}"
-                        f" at t = {t:.3f} s"
-                    )
+                    reason, detail = "foot off its stone", off
                     break
             # On the goal stones, every check_period.
             stones_now = self._stones_under(terrain, feet_now)
@@ -552,21 +542,29 @@ class JumpMPCExecutor:
             out[s] = h / len(ts)
         return out / robot.mass
 
-    def _off_stone(self, terrain: Any, feet: np.ndarray, planned: np.ndarray) -> tuple[int, str] | None:
-        """(foot, how) of the first foot that no stone top under its planned stone carries, or None.
+    def _off_stone(
+        self, terrain: Any, feet: np.ndarray, planned: np.ndarray, stones: Any, stance: int, t: float
+    ) -> str | None:
+        """What puts the first foot off its planned stone (it no longer stands on its top), or None.
 
         Args:
             feet: (4, 3) contact points, world, m.
             planned: (4, 3) the planned stones' top centres, world, m.
+            stones, stance, t: the 4 planned stone ids, the stance's index in the plan and the time (s), for
+                the message.
         """
         reach = terrain.radius + self.robot.foot_radius
         for k in range(4):
             gap = float(np.hypot(feet[k, 0] - planned[k, 0], feet[k, 1] - planned[k, 1]))
-            if gap > reach:
-                return k, f"is {100 * (gap - terrain.radius):.1f} cm beside"
             drop = float(planned[k, 2] - feet[k, 2])
-            if drop > 0.02:
-                return k, f"is {100 * drop:.1f} cm below the top of"
+            if gap > reach:
+                what = f"is {100 * (gap - terrain.radius):.1f} cm beside"
+            elif drop > 0.02:
+                what = f"is {100 * drop:.1f} cm below the top of"
+            else:
+                continue
+            foot = self.robot.FEET[k]
+            return f"foot {foot} {what} its stone {stones[k]} in stance {stance} at t = {t:.3f} s"
         return None
 
     def _stones_under(self, terrain: Any, feet: np.ndarray) -> list[int | None]:
