@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 
@@ -23,7 +25,13 @@ def pose_to_matrix(pose: np.ndarray) -> np.ndarray:
 
 def quat_to_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of a quaternion [qx, qy, qz, qw] (normalised here); NumPy, for hot loops."""
-    x, y, z, w = np.asarray(quat_xyzw, dtype=float) / np.linalg.norm(quat_xyzw)
+    return unit_quat_matrix(np.asarray(quat_xyzw, dtype=float) / np.linalg.norm(quat_xyzw))
+
+
+def unit_quat_matrix(quat_xyzw: Sequence[float]) -> np.ndarray:
+    """Rotation matrix (3, 3) of a unit quaternion [qx, qy, qz, qw], not normalised (the simulators' and the
+    controller's per-step calls: their quaternions are unit already)."""
+    x, y, z, w = quat_xyzw
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],

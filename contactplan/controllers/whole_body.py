@@ -17,20 +17,7 @@ _LEVEL = np.array([0.0, 0.0, 0.0, 1.0])  # identity quaternion (x, y, z, w)
 _JAC_DAMPING = 1e-8  # m^2, damping of the per-leg velocity and acceleration solves (bias < 1e-5 relative)
 _ZERO3 = np.zeros(3)
 _EZ = np.array([0.0, 0.0, 1.0])
-_EYE3 = np.eye(3)
-_ZERO18 = np.zeros(18)
 _ZERO_FEET = np.zeros((4, 3))
-
-
-def _quat_matrix(quat: np.ndarray) -> np.ndarray:
-    x, y, z, w = quat
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 _IDENTITY = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)

@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 
 from contactplan.config import at_least, configure, one_of, positive, require
+from contactplan.geometry import unit_quat_matrix
 from contactplan.registry import ROBOTS
 from contactplan.robots.assets import example_robot_data_share, solo12_urdf
 
@@ -109,18 +110,6 @@ def _foot_radius_from_urdf(tree: ET.ElementTree) -> float:
     if len(radii) != len(FOOT_LINKS) or min(radii) <= 0:
         raise ValueError(f"could not read a foot radius from the collision geometry of {FOOT_LINKS}")
     return float(np.mean(radii))
-
-
-def quat_matrix(quat: np.ndarray) -> np.ndarray:
-    """(3, 3) rotation of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = quat
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 class LegKinematics:
@@ -504,7 +493,7 @@ class Solo12:
             q[7:] = start
         targets = targets + self.foot_radius * self._ez
         if self.ik_method == "closed_form":
-            rot = quat_matrix(q[3:7])
+            rot = unit_quat_matrix(q[3:7])
             local = (targets - q[:3]) @ rot  # base frame
             joints = self.legs.inverse(local)
             feet, _ = self.legs.forward(joints)

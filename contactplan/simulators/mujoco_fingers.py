@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from contactplan.config import at_least, configure, one_of, positive, require
+from contactplan.geometry import unit_quat_matrix
 from contactplan.registry import SIMULATORS
 from contactplan.robots.two_fingers import JOINT_NAMES
 from contactplan.simulators.finger_scene import (
@@ -20,7 +21,7 @@ from contactplan.simulators.finger_scene import (
     check_reset,
     finger_urdf_text,
 )
-from contactplan.simulators.mujoco_sim import _import_mujoco, _quat_matrix
+from contactplan.simulators.mujoco_sim import _import_mujoco
 from contactplan.simulators.offscreen import OFFSCREEN_SIZE, MuJoCoOffscreen
 
 if TYPE_CHECKING:
@@ -237,7 +238,7 @@ class MuJoCoFingers(MuJoCoOffscreen):
             object_pose=np.concatenate([d.qpos[c : c + 3], quat]),
             object_velocity=d.qvel[cv : cv + 3].copy(),
             # MuJoCo's free-joint angular velocity is in the body frame
-            object_angular_velocity=_quat_matrix(quat) @ d.qvel[cv + 3 : cv + 6],
+            object_angular_velocity=unit_quat_matrix(quat) @ d.qvel[cv + 3 : cv + 6],
         )
 
     def step(self, tau: np.ndarray) -> None:

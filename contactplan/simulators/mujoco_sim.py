@@ -13,6 +13,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from contactplan.config import configure, one_of, positive, require
+from contactplan.geometry import unit_quat_matrix
 from contactplan.registry import SIMULATORS
 from contactplan.simulators.base import Contact, check_scene, check_state, check_torque
 from contactplan.simulators.offscreen import OFFSCREEN_SIZE, MuJoCoOffscreen
@@ -34,17 +35,6 @@ def _import_mujoco() -> Any:
     import mujoco
 
     return mujoco
-
-
-def _quat_matrix(quat_xyzw: np.ndarray) -> np.ndarray:
-    x, y, z, w = quat_xyzw
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -195,7 +185,7 @@ class MuJoCoSimulator(MuJoCoOffscreen):
         d.qpos[r : r + 3] = q[:3]
         d.qpos[r + 3 : r + 7] = (q[6], q[3], q[4], q[5])
         d.qpos[self._qadr] = q[7:]
-        d.qvel[rv : rv + 3] = _quat_matrix(q[3:7]) @ v[:3]  # MuJoCo: world-frame linear velocity
+        d.qvel[rv : rv + 3] = unit_quat_matrix(q[3:7]) @ v[:3]  # MuJoCo: world-frame linear velocity
         d.qvel[rv + 3 : rv + 6] = v[3:6]  # MuJoCo: body-frame angular velocity, as pinocchio
         d.qvel[self._vadr] = v[6:]
         self._mj.mj_forward(self.model, d)

@@ -14,6 +14,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from contactplan.config import at_least, configure, positive, require
+from contactplan.geometry import unit_quat_matrix
 from contactplan.registry import SIMULATORS
 from contactplan.simulators.base import Contact, check_scene, check_state, check_torque
 from contactplan.simulators.offscreen import PyBulletOffscreen
@@ -24,18 +25,6 @@ if TYPE_CHECKING:
 
 _FLOOR_HALF = 10.0  # m, half the side of the floor slab
 _COMPOUND_MAX = 16  # shapes of one createCollisionShapeArray (PyBullet's MAX_COMPOUND_COLLISION_SHAPES)
-
-
-def _quat_matrix(quat: Sequence[float]) -> np.ndarray:
-    """(3, 3) rotation of a unit quaternion (x, y, z, w)."""
-    x, y, z, w = quat
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-        ]
-    )
 
 
 @contextlib.contextmanager
@@ -218,7 +207,7 @@ class PyBulletSimulator(PyBulletOffscreen):
         """Set the state (pinocchio conventions, see ``Simulator.reset``) and the time to 0."""
         p = self._require()
         q, v = check_state(q, v)
-        rot = _quat_matrix(q[3:7])
+        rot = unit_quat_matrix(q[3:7])
         com_pos, com_orn = p.multiplyTransforms(q[:3].tolist(), q[3:7].tolist(), *self._base_inertial)
         omega = rot @ v[3:6]
         lin_com = rot @ v[:3] + np.cross(omega, np.asarray(com_pos) - q[:3])

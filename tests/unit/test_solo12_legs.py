@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from contactplan.robots.solo12 import Solo12, quat_matrix
+from contactplan.geometry import unit_quat_matrix as quat_matrix
+from contactplan.robots.solo12 import Solo12
 
 
 @pytest.fixture(scope="module")
