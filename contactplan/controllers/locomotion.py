@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -39,6 +40,7 @@ class ExecutionResult:
         stats: time split (sim_s, mpc_s, wbc_s), replans, share of converged MPC solves, ADMM iterations,
             the simulated time (simulated_s) and the real-time factor (simulated / wall time).
         frames: RGB frames (H, W, 3) uint8 from the simulator's offscreen renderer, when asked for.
+        jumps: the stances executed (the plan given, as ``on_stance`` changed it).
     """
 
     success: bool
@@ -53,6 +55,7 @@ class ExecutionResult:
     stats: dict[str, float] = field(default_factory=dict)
     frames: list[np.ndarray] = field(default_factory=list)
     detail: str = ""
+    jumps: list[tuple[int, int, int, int]] = field(default_factory=list)
 
     @property
     def feasible(self) -> bool:
@@ -192,13 +195,32 @@ class JumpMPCExecutor:
         self._loaded_terrain: Any = None
 
     def run(
-        self, terrain: Any, jumps: list[tuple[int, int, int, int]], solver: Any, *, frame_every_s: float = 0.0
+        self,
+        terrain: Any,
+        jumps: list[tuple[int, int, int, int]],
+        solver: Any,
+        *,
+        frame_every_s: float = 0.0,
+        on_stance: StanceHook | None = None,
+        perturbation: Perturbation | None = None,
     ) -> ExecutionResult:
-        """Execute ``jumps`` (stone ids per stance, FL FR HL HR; first start, last goal) on ``terrain``."""
+        """Execute ``jumps`` (stone ids per stance, FL FR HL HR; first start, last goal) on ``terrain``.
+
+        Args:
+            on_stance: called at the start of every stance s that is not the plan's last (t = s · period,
+                before the jump that ends it) as ``on_stance(s, q, v, jumps)`` with the simulator state
+                (pinocchio conventions) and the plan so far; it returns None (the plan goes on) or the
+                stances that replace ``jumps[s + 1:]`` (a policy that plans the next jumps as the robot
+                moves; an empty list ends the plan at stance s). The references of the gait, the MPC and
+                the whole-body controller follow the new plan from that step on.
+            perturbation: offsets of the initial base state and of the contact points on their stones (see
+                :class:`Perturbation`); None: none.
+        """
         import pinocchio as pin
 
         wall0 = time.perf_counter()
         robot, sim, gait = self.robot, self.simulator, self.gait
+        jumps = [tuple(int(i) for i in stance) for stance in jumps]
         if self._loaded_terrain is not terrain:
             sim.load(
                 robot,
@@ -208,23 +230,22 @@ class JumpMPCExecutor:
                 removed=terrain.removed,
             )
             self._loaded_terrain = terrain
-        footholds = terrain.stones[np.asarray(jumps, dtype=int)]  # (S, 4, 3) contact points on stone tops
-        goal = tuple(int(s) for s in jumps[-1])
+        offsets = None if perturbation is None else perturbation.foothold_offsets
+        footholds = _footholds(terrain, jumps, offsets)  # (S, 4, 3) contact points on stone tops
+        goal = jumps[-1]
         q, v = self._initial_state(footholds[0])
+        if perturbation is not None:
+            q[:3] += perturbation.base_offset
+            v[:6] += perturbation.base_velocity
         sim.reset(q, v)
         self.controller.reset(q)
         dt = sim.dt
-        n_steps = int(
-            np.ceil(
-                (gait.duration(len(jumps)) + self.success_checks * self.check_steps * dt + self.extra_time)
-                / dt
-            )
-        )
         frame_steps = round(frame_every_s / dt) if frame_every_s > 0 else 0
         model, data = robot.model, robot.model.createData()
         mass = robot.mass
         low_z = float(np.min(terrain.heights)) / 3.0
-        floor_z = float(np.min(footholds[..., 2]))
+        pin.ccrba(model, data, q, np.zeros(model.nv))  # data.Ig: the standing robot's locked inertia
+        inertia = np.asarray(data.Ig.inertia).copy()
 
         plan = None
         traj: _ForceTrajectory | None = None
@@ -240,45 +261,46 @@ class JumpMPCExecutor:
         solves = converged = 0
         iters: list[int] = []
         stones_now: list[int | None] = [None] * 4
-        step = 0
+        step = -1  # the step being taken (the last one taken once the loop ends)
         was_contact, touchdown_t, touchdown_quat = True, -np.inf, np.array([0.0, 0.0, 0.0, 1.0])
-        # Everything that depends on time only is computed once for the run (the feet's references), or
-        # once per replan for the steps until the next one (the CoM motion of the planned forces).
-        times = dt * np.arange(n_steps)
-        feet_all, feet_vel_all, feet_acc_all, contact_all = gait.foot_trajectory(footholds, times)
-        lead_contact = contact_all[:, 0].tolist()
-        momentum = self._flight_momentum(footholds) if self.flight_momentum and len(jumps) > 1 else None
-        spin = None
-        if momentum is not None:
-            pin.ccrba(model, data, q, np.zeros(model.nv))  # data.Ig: the standing robot's locked inertia
-            spin = _SpinUp(
-                gait,
-                times,
-                len(jumps),
-                mass * momentum,
-                np.asarray(data.Ig.inertia),
-                lead=max(self.flight_momentum_lead, dt),
-                gain=self.flight_spin_gain,
-            )
         feet_measured = getattr(self.controller, "feet_measured", None) is not None
         limit = robot.torque_limit
         block0 = 0
-        # The CoM reference at every knot time of every horizon (replans fall on knots) and half a knot
-        # later (half_knot_lead), once for the run.
         n_knots = gait.horizon_stances * gait.knots_per_period
         knot_steps = round(gait.knot_dt / dt)
         exact = abs(gait.knot_dt / dt - knot_steps) < 1e-9 and self.replan_steps % knot_steps == 0
-        grid = gait.knot_dt * np.arange(n_steps // max(knot_steps, 1) + n_knots + 2)
-        ref_pos, ref_vel = gait.com_reference(footholds, grid)
-        ref_half = gait.com_reference(footholds, grid + 0.5 * gait.knot_dt)[0]
-        # Lowest contact point (m) of each foot on its planned stone at each step: 2 cm below the top in a
-        # stance from off_stone_delay after its touch-down, -inf where the test does not apply.
-        s_idx, in_st, since = gait.schedule(times, len(jumps))
-        settled = in_st & (since >= self.off_stone_delay - 1e-9) & self.stop_off_stone
-        lowest = np.where(settled[:, None], footholds[s_idx, :, 2] - 0.02, -np.inf)
-        for step in range(n_steps):
+        period_steps = gait.period / dt
+        decide = on_stance is not None and abs(period_steps - round(period_steps)) < 1e-9
+        if on_stance is not None and not decide:
+            raise ValueError(
+                f"on_stance needs a gait period ({gait.period} s) that is a multiple of dt ({dt} s)"
+            )
+        period_steps = round(period_steps)
+        t_plan = 0.0
+        ref = self._references(footholds, dt, inertia)
+        n_steps = ref.n_steps
+        while step + 1 < n_steps:
+            step += 1
             t = step * dt
             q, v = sim.state()
+            stance_now = step // period_steps if decide else 0
+            if decide and step % period_steps == 0 and stance_now < len(jumps) - 1:
+                t0 = time.perf_counter()
+                ahead = on_stance(stance_now, q, v, list(jumps))
+                if ahead is not None:
+                    jumps = jumps[: stance_now + 1] + [tuple(int(i) for i in st) for st in ahead]
+                    kept = offsets[: stance_now + 1] if offsets is not None else None
+                    footholds = _footholds(terrain, jumps, kept)
+                    offsets = (
+                        None
+                        if kept is None
+                        else np.concatenate([kept, np.zeros((len(jumps) - len(kept), 4, 3))])
+                    )
+                    goal = jumps[-1]
+                    reached = np.concatenate([reached, np.zeros(len(jumps), dtype=bool)])[: len(jumps)]
+                    ref = self._references(footholds, dt, inertia)
+                    n_steps = ref.n_steps
+                t_plan += time.perf_counter() - t0
             if step % self.replan_steps == 0:
                 t0 = time.perf_counter()
                 hg = pin.computeCentroidalMomentum(model, data, q, v)
@@ -291,23 +313,25 @@ class JumpMPCExecutor:
                     c_plan += h * v_meas + 0.5 * h * h * a_now
                 x0 = np.concatenate([c_plan, v_meas, np.asarray(hg.angular) / mass])
                 k0 = step // knot_steps if exact else None
-                ref = None if k0 is None else (ref_pos[k0 : k0 + n_knots + 1], ref_vel[k0 : k0 + n_knots + 1])
+                window = (
+                    None if k0 is None else (ref.pos[k0 : k0 + n_knots + 1], ref.vel[k0 : k0 + n_knots + 1])
+                )
                 problem = gait.centroidal_problem(
                     footholds,
                     t0=t,
                     x0=x0,
                     mass=mass,
-                    momentum=momentum,
+                    momentum=ref.momentum,
                     momentum_weight=self.flight_momentum_weight,
                     momentum_lead=self.flight_momentum_lead,
-                    reference=ref,
+                    reference=window,
                 )
                 if self.half_knot_lead:
                     if k0 is None:
                         times_k = t + gait.knot_dt * np.arange(problem.x_ref.shape[0]) + 0.5 * gait.knot_dt
                         problem.x_ref[:, :3] = gait.com_reference(footholds, times_k)[0]
                     else:
-                        problem.x_ref[:, :3] = ref_half[k0 : k0 + n_knots + 1]
+                        problem.x_ref[:, :3] = ref.half[k0 : k0 + n_knots + 1]
                 warm = None
                 if plan is not None:
                     n = round(self.replan_steps * dt / gait.knot_dt)
@@ -332,14 +356,14 @@ class JumpMPCExecutor:
                 t0 = time.perf_counter()
                 # The references of the steps until the next replan.
                 block = slice(step, min(step + self.replan_steps, n_steps))
-                com_b, vcom_b, acom_b, forces_b = traj.sample(times[block] - plan_t0)
-                feet_b = feet_all[block].copy()
-                feet_vel_b, feet_acc_b = feet_vel_all[block].copy(), feet_acc_all[block].copy()
+                com_b, vcom_b, acom_b, forces_b = traj.sample(ref.times[block] - plan_t0)
+                feet_b = ref.feet[block].copy()
+                feet_vel_b, feet_acc_b = ref.feet_vel[block].copy(), ref.feet_acc[block].copy()
                 # In flight the CoM rises g·t_f²/8 (11 cm for 0.3 s) above lift-off: a swing curve fixed in
                 # the world would ask the legs to stretch beyond their reach. Swing feet stay within
                 # leg_drop below the CoM, and come down to the stone as the CoM does before touch-down.
                 low = (com_b[:, 2] - self.leg_drop)[:, None]
-                lifted = ~contact_all[block] & (feet_b[..., 2] < low)
+                lifted = ~ref.contact[block] & (feet_b[..., 2] < low)
                 feet_b[..., 2] = np.where(lifted, low, feet_b[..., 2])
                 feet_vel_b[..., 2] = np.where(lifted, vcom_b[:, 2:3], feet_vel_b[..., 2])
                 feet_acc_b[..., 2] = np.where(lifted, 0.0, feet_acc_b[..., 2])
@@ -349,18 +373,18 @@ class JumpMPCExecutor:
                 t_wbc += time.perf_counter() - t0
             t0 = time.perf_counter()
             i = step - block0
-            contact = contact_all[step]
+            contact = ref.contact[step]
             pose = angular = None
-            if spin is not None and spin.active[step]:
+            if ref.spin is not None and ref.spin.active[step]:
                 pose = np.zeros(7)
-                pose[3:] = spin.quat[step]
+                pose[3:] = ref.spin.quat[step]
                 # The ramp's angular velocity plus feedback on the measured centroidal momentum.
                 measured = np.asarray(pin.computeCentroidalMomentum(model, data, q, v).angular)
-                angular = spin.omega[step] + self.flight_momentum_gain * (
-                    spin.inertia_inv @ (spin.momentum[step] - measured)
+                angular = ref.spin.omega[step] + self.flight_momentum_gain * (
+                    ref.spin.inertia_inv @ (ref.spin.momentum[step] - measured)
                 )
             elif self.landing_blend > 0:
-                lead = lead_contact[step]
+                lead = ref.lead_contact[step]
                 if lead and not was_contact:
                     touchdown_quat, touchdown_t = q[3:7].copy(), t
                 was_contact = lead
@@ -412,8 +436,8 @@ class JumpMPCExecutor:
                 break
             # The controller computed the feet at this q (the same kinematics as robot.foot_positions).
             feet_now = self.controller.feet_measured if feet_measured else self._feet(q, data)
-            if self.stop_off_stone and (feet_now[:, 2] < lowest[step]).any():
-                stance = int(s_idx[step])
+            if self.stop_off_stone and (feet_now[:, 2] < ref.lowest[step]).any():
+                stance = int(ref.stance[step])
                 off = self._off_stone(terrain, feet_now, footholds[stance], jumps[stance], stance, t)
                 if off is not None:
                     reason, detail = "foot off its stone", off
@@ -426,11 +450,10 @@ class JumpMPCExecutor:
                     f" the lowest stone) at t = {t:.3f} s"
                 )
                 break
-            if q[2] < floor_z + self.min_base_height:
+            fallen_z = ref.floor_z + self.min_base_height
+            if q[2] < fallen_z:
                 reason = "fell"
-                detail = (
-                    f"base at z = {q[2]:.3f} m (< {floor_z + self.min_base_height:.3f} m) at t = {t:.3f} s"
-                )
+                detail = f"base at z = {q[2]:.3f} m (< {fallen_z:.3f} m) at t = {t:.3f} s"
                 break
             qx, qy = q[3], q[4]
             up = 1.0 - 2.0 * (qx * qx + qy * qy)  # world z of the base z axis (unit quaternion)
@@ -441,7 +464,7 @@ class JumpMPCExecutor:
             if step % self.check_steps:
                 continue
             stance, in_stance, _ = gait.phase(t, len(jumps))
-            if settled[step]:
+            if ref.settled[step]:
                 off = self._off_stone(terrain, feet_now, footholds[stance], jumps[stance], stance, t)
                 if off is not None:
                     reason, detail = "foot off its stone", off
@@ -480,9 +503,65 @@ class JumpMPCExecutor:
                 # Simulated seconds of this rollout: the problem adds the stats of every check into the
                 # task's timing (checker_simulated_s), from which a job's physics real-time factor follows.
                 "simulated_s": (step + 1) * dt,
+                # the on_stance calls (a policy's inference), s
+                "plan_s": t_plan,
             },
             frames=frames,
             detail=detail,
+            jumps=jumps,
+        )
+
+    def _references(self, footholds: np.ndarray, dt: float, inertia: np.ndarray) -> _References:
+        """Everything of a run that depends on the plan and the time only, at every simulator step of the
+        plan's duration: the feet's references, the CoM reference at the MPC's knots, the flight momenta and
+        their spin-ups, and the off-stone test's lowest contact points (recomputed when ``on_stance``
+        changes the plan)."""
+        gait, n_stances = self.gait, footholds.shape[0]
+        duration = gait.duration(n_stances) + self.success_checks * self.check_steps * dt + self.extra_time
+        n_steps = int(np.ceil(duration / dt))
+        times = dt * np.arange(n_steps)
+        feet, feet_vel, feet_acc, contact = gait.foot_trajectory(footholds, times)
+        momentum = self._flight_momentum(footholds) if self.flight_momentum and n_stances > 1 else None
+        spin = None
+        if momentum is not None:
+            spin = _SpinUp(
+                gait,
+                times,
+                n_stances,
+                self.robot.mass * momentum,
+                inertia,
+                lead=max(self.flight_momentum_lead, dt),
+                gain=self.flight_spin_gain,
+            )
+        # The CoM reference at every knot time of every horizon (replans fall on knots) and half a knot
+        # later (half_knot_lead).
+        n_knots = gait.horizon_stances * gait.knots_per_period
+        knot_steps = max(round(gait.knot_dt / dt), 1)
+        grid = gait.knot_dt * np.arange(n_steps // knot_steps + n_knots + 2)
+        pos, vel = gait.com_reference(footholds, grid)
+        half = gait.com_reference(footholds, grid + 0.5 * gait.knot_dt)[0]
+        # Lowest contact point (m) of each foot on its planned stone at each step: 2 cm below the top in a
+        # stance from off_stone_delay after its touch-down, -inf where the test does not apply.
+        stance, in_stance, since = gait.schedule(times, n_stances)
+        settled = in_stance & (since >= self.off_stone_delay - 1e-9) & self.stop_off_stone
+        lowest = np.where(settled[:, None], footholds[stance, :, 2] - 0.02, -np.inf)
+        return _References(
+            n_steps=n_steps,
+            times=times,
+            feet=feet,
+            feet_vel=feet_vel,
+            feet_acc=feet_acc,
+            contact=contact,
+            lead_contact=contact[:, 0].tolist(),
+            momentum=momentum,
+            spin=spin,
+            pos=pos,
+            vel=vel,
+            half=half,
+            stance=stance,
+            settled=settled,
+            lowest=lowest,
+            floor_z=float(np.min(footholds[..., 2])),
         )
 
     def _initial_state(self, stance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -579,6 +658,60 @@ class JumpMPCExecutor:
             ok = d[foot, j] <= terrain.radius + self.stone_margin and abs(feet[foot, 2] - tops[j, 2]) <= 0.02
             out.append(int(avail[j]) if ok else None)
         return out
+
+
+#: ``on_stance(s, q, v, jumps)`` of :meth:`JumpMPCExecutor.run`: None, or the stances after stance s.
+StanceHook = Callable[
+    [int, np.ndarray, np.ndarray, list[tuple[int, int, int, int]]], Sequence[Sequence[int]] | None
+]
+
+
+@dataclass(frozen=True)
+class Perturbation:
+    """Offsets of one execution from the nominal one (the perturbed runs of the demonstrations).
+
+    Attributes:
+        base_offset: (3,) m, world frame, added to the initial base position (the feet stay on their stones).
+        base_velocity: (6,) initial base linear (m/s) and angular (rad/s) velocity, base frame.
+        foothold_offsets: (S, 4, 3) m, world frame, added to each planned contact point (a point inside its
+            stone's top), or None. Stances that ``on_stance`` adds get none.
+    """
+
+    base_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    base_velocity: np.ndarray = field(default_factory=lambda: np.zeros(6))
+    foothold_offsets: np.ndarray | None = None
+
+
+@dataclass
+class _References:
+    """The per-step references of one plan (see ``JumpMPCExecutor._references``)."""
+
+    n_steps: int
+    times: np.ndarray
+    feet: np.ndarray
+    feet_vel: np.ndarray
+    feet_acc: np.ndarray
+    contact: np.ndarray
+    lead_contact: list[bool]
+    momentum: np.ndarray | None
+    spin: _SpinUp | None
+    pos: np.ndarray
+    vel: np.ndarray
+    half: np.ndarray
+    stance: np.ndarray
+    settled: np.ndarray
+    lowest: np.ndarray
+    floor_z: float
+
+
+def _footholds(terrain: Any, jumps: Sequence[Sequence[int]], offsets: np.ndarray | None) -> np.ndarray:
+    """(S, 4, 3) contact points of the plan's stances, world, m: the stone tops' centres, plus ``offsets``
+    ((S', 4, 3), S' <= S) on the first S' stances."""
+    footholds = terrain.stones[np.asarray(jumps, dtype=int)].astype(float)
+    if offsets is not None:
+        n = min(len(offsets), len(footholds))
+        footholds[:n] += offsets[:n]
+    return footholds
 
 
 def _slerp_level(quat: np.ndarray, w: float) -> np.ndarray:
