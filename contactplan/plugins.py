@@ -37,6 +37,7 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.jobs.sequence_stats",
     "contactplan.jobs.stones_plan",
     "contactplan.jobs.stones_benchmark",
+    "contactplan.jobs.stones_collect",
     "contactplan.jobs.compare",
     "contactplan.jobs.gather",
     "contactplan.jobs.collect",

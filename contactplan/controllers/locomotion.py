@@ -234,8 +234,9 @@ class JumpMPCExecutor:
         footholds = _footholds(terrain, jumps, offsets)  # (S, 4, 3) contact points on stone tops
         goal = jumps[-1]
         q, v = self._initial_state(footholds[0])
-        if perturbation is not None:
+        if perturbation is not None:  # the base moved, the feet on their contact points
             q[:3] += perturbation.base_offset
+            q[7:] = robot.inverse_kinematics(q[:7], footholds[0], q0=q[7:])
             v[:6] += perturbation.base_velocity
         sim.reset(q, v)
         self.controller.reset(q)
@@ -671,7 +672,8 @@ class Perturbation:
     """Offsets of one execution from the nominal one (the perturbed runs of the demonstrations).
 
     Attributes:
-        base_offset: (3,) m, world frame, added to the initial base position (the feet stay on their stones).
+        base_offset: (3,) m, world frame, added to the initial base position (the legs keep the feet on
+            their contact points by IK).
         base_velocity: (6,) initial base linear (m/s) and angular (rad/s) velocity, base frame.
         foothold_offsets: (S, 4, 3) m, world frame, added to each planned contact point (a point inside its
             stone's top), or None. Stances that ``on_stance`` adds get none.

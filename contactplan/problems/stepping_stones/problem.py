@@ -206,6 +206,14 @@ class SteppingStonesTask:
         self._evaluated[tuple(jumps)] = ev
         return ev
 
+    def exclude(self, jumps: Sequence[Stance]) -> None:
+        """Make the plan ``jumps`` (``jump_list`` of a state) evaluate as infeasible, unchecked: a search of
+        this task then looks for another plan (the distinct plans of the demonstrations)."""
+        key = tuple(tuple(int(i) for i in stance) for stance in jumps)
+        self._evaluated[key] = Evaluation(
+            reward=-self.reward_weight, feasible=False, solution=None, checked=False
+        )
+
     def _check(self, state: State, jumps: list[Stance], solver: Any) -> Evaluation:
         entry: dict[str, Any] = {"jumps": jumps, "gate": None, "gate_reason": "", "feasible": None}
         self.check_log.append(entry)
