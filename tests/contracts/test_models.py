@@ -30,7 +30,13 @@ B = 4
 
 # Trainable parameters of each model with its YAML's config (computed once with count_parameters and written
 # down; each model's class docstring states the same number).
-PARAMETER_COUNTS = {"policy_value": 42_784, "feasibility": 11_457}
+PARAMETER_COUNTS = {
+    "policy_value": 42_784,
+    "feasibility": 11_457,
+    "mlp": 35_736,  # the paper's 35 736
+    "pointer_net": 29_493,  # the paper states 31 521: PointerNet's docstring says why
+    "unet1d": 2_639_187,  # the paper states 2 639 207: UNet1D's docstring says why
+}
 # Some other configs of the same models: (name, parameters, count).
 OTHER_COUNTS = [
     ("policy_value", {"rnn": "lstm", "rnn_layers": 2, "rnn_hidden": 32}, 37_856),
@@ -38,7 +44,14 @@ OTHER_COUNTS = [
     ("policy_value", {"embed_dim": 8, "mlp_widths": [], "trunk_widths": []}, 17_408),
     ("feasibility", {"rnn": "lstm", "trunk_widths": [16, 16]}, 10_193),
     ("feasibility", {"goal_dim": 6, "progress_input": True}, 11_105),
+    ("mlp", {"n_stones": 9, "widths": [16]}, 1_336),
+    ("pointer_net", {"hidden": 16, "embed_widths": [16]}, 8_596),
+    ("unet1d", {"widths": [32, 64, 128]}, 725_779),  # the reference code's widths
 ]
+
+# Masked logits: the output key and the batch mask that sets -inf where it is False (broadcast over the
+# middle axes: a pointer net's (B, 8, N) logits are masked by the (B, N) available stones).
+MASKED_OUTPUTS = {"policy_logits": "legal", "logits": "stone_mask"}
 
 
 def build(name: str, **params) -> torch.nn.Module:
@@ -76,15 +89,18 @@ def test_example_batch_gives_the_documented_outputs(name: str):
     for key, shape in shapes.items():
         assert tuple(out[key].shape) == shape, key
         assert out[key].dtype == torch.float32, key
-    if "policy_logits" in out:
-        logits, legal = out["policy_logits"], batch["legal"]
-        assert (~legal).any() and legal.any(dim=1).all()
+    masked = [key for key in out if key in MASKED_OUTPUTS]
+    for key in masked:
+        logits, legal = out[key], batch[MASKED_OUTPUTS[key]].bool()
+        assert (~legal).any() and legal.any(dim=-1).all()
+        while legal.dim() < logits.dim():
+            legal = legal.unsqueeze(1)
+        legal = legal.expand_as(logits)
         assert torch.isneginf(logits[~legal]).all() and torch.isfinite(logits[legal]).all()
         probs = torch.softmax(logits, dim=-1)
         assert (probs[~legal] == 0).all()
-        assert torch.allclose(probs.sum(-1), torch.ones(B))
-    else:
-        assert all(torch.isfinite(v).all() for v in out.values())
+        assert torch.allclose(probs.sum(-1), torch.ones(logits.shape[:-1]))
+    assert all(torch.isfinite(v).all() for k, v in out.items() if k not in masked)
     if "value" in out:
         assert ((out["value"] >= -1) & (out["value"] <= 1)).all()
 
