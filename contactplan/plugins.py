@@ -24,6 +24,7 @@ BUILTIN_MODULES: list[str] = [
     "contactplan.simulators.mujoco_fingers",
     "contactplan.searchers.mcts",
     "contactplan.searchers.direct",
+    "contactplan.searchers.policy",
     "contactplan.solvers.object_admm",
     "contactplan.solvers.miqp",
     "contactplan.solvers.centroidal_admm",

@@ -203,18 +203,20 @@ class JumpMPCExecutor:
         frame_every_s: float = 0.0,
         on_stance: StanceHook | None = None,
         perturbation: Perturbation | None = None,
+        goal: Sequence[int] | None = None,
     ) -> ExecutionResult:
         """Execute ``jumps`` (stone ids per stance, FL FR HL HR; first start, last goal) on ``terrain``.
 
         Args:
-            on_stance: called at the start of every stance s that is not the plan's last (t = s · period,
-                before the jump that ends it) as ``on_stance(s, q, v, jumps)`` with the simulator state
-                (pinocchio conventions) and the plan so far; it returns None (the plan goes on) or the
-                stances that replace ``jumps[s + 1:]`` (a policy that plans the next jumps as the robot
-                moves; an empty list ends the plan at stance s). The references of the gait, the MPC and
+            on_stance: called at the start of every stance s of the plan, its last included (t = s ·
+                period, before the jump that ends it) as ``on_stance(s, q, v, jumps)`` with the simulator
+                state (pinocchio conventions) and the plan so far; it returns None (the plan goes on, or
+                ends at its last stance) or the stances that replace ``jumps[s + 1:]`` (a policy that plans
+                the next jumps as the robot moves; an empty list ends the plan at stance s). The references of the gait, the MPC and
                 the whole-body controller follow the new plan from that step on.
             perturbation: offsets of the initial base state and of the contact points on their stones (see
                 :class:`Perturbation`); None: none.
+            goal: the stones of the success test (None: the plan's last stance, as ``on_stance`` leaves it).
         """
         import pinocchio as pin
 
@@ -232,7 +234,8 @@ class JumpMPCExecutor:
             self._loaded_terrain = terrain
         offsets = None if perturbation is None else perturbation.foothold_offsets
         footholds = _footholds(terrain, jumps, offsets)  # (S, 4, 3) contact points on stone tops
-        goal = jumps[-1]
+        fixed_goal = None if goal is None else tuple(int(i) for i in goal)
+        goal = fixed_goal or jumps[-1]
         q, v = self._initial_state(footholds[0])
         if perturbation is not None:  # the base moved, the feet on their contact points
             q[:3] += perturbation.base_offset
@@ -285,7 +288,7 @@ class JumpMPCExecutor:
             t = step * dt
             q, v = sim.state()
             stance_now = step // period_steps if decide else 0
-            if decide and step % period_steps == 0 and stance_now < len(jumps) - 1:
+            if decide and step % period_steps == 0 and stance_now < len(jumps):
                 t0 = time.perf_counter()
                 ahead = on_stance(stance_now, q, v, list(jumps))
                 if ahead is not None:
@@ -297,7 +300,7 @@ class JumpMPCExecutor:
                         if kept is None
                         else np.concatenate([kept, np.zeros((len(jumps) - len(kept), 4, 3))])
                     )
-                    goal = jumps[-1]
+                    goal = fixed_goal or jumps[-1]
                     reached = np.concatenate([reached, np.zeros(len(jumps), dtype=bool)])[: len(jumps)]
                     ref = self._references(footholds, dt, inertia)
                     n_steps = ref.n_steps

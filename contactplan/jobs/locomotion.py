@@ -102,8 +102,9 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
             found=False, success=False, exec_success=None, valid=False, jumps=0, reason="no plan at the goal"
         )
         return row, {}
-    jumps = task.jump_list(result.state)
     execution = ev.solution
+    # the stances executed (a policy plans them as it goes), else the search's plan
+    jumps = [tuple(s) for s in getattr(execution, "jumps", None) or task.jump_list(result.state)]
     gait = comp.checker.gait
     centroidal = _whole_plan_centroidal(comp, task, jumps)
     plan = plan_json(

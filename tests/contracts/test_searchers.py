@@ -15,7 +15,9 @@ from contactplan.problems.base import SearchResult
 from contactplan.registry import SEARCHERS
 
 plugins.load_all()
-NAMES = SEARCHERS.names()
+# A searcher that plans for named problems only (``problems``: e.g. the locomotion policy, which encodes
+# stepping-stone states) has its own tests; the others solve any search problem, the toy one here.
+NAMES = [name for name in SEARCHERS.names() if getattr(SEARCHERS.get(name), "problems", None) is None]
 # SearchResult.stopped_by words that a search on the toy problem may end with
 STOPS = {"found", "exhausted", "budget", "max_iterations", "max_draws", "time_limit"}
 

@@ -104,7 +104,7 @@ def project_to_stones(terrain: Any, points: np.ndarray) -> tuple[np.ndarray, np.
 
 class DemonstrationRecorder:
     """An ``on_stance`` hook of ``JumpMPCExecutor.run`` that records a sample before each jump of a fixed
-    plan (and changes nothing): the input at the state of the stance's start, the target the plan's next two
+    plan (not in its last stance) and changes nothing: the input at the state of the stance's start, the target the plan's next two
     stances (:func:`target_stances`).
 
     Args:
@@ -120,6 +120,8 @@ class DemonstrationRecorder:
         self.samples: list[dict[str, np.ndarray]] = []
 
     def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> None:
+        if stance >= len(jumps) - 1:  # the last stance: no jump after it
+            return None
         sample = encode_sample(self.terrain, q, v, self.robot.foot_positions(q), self.terrain.goal)
         index = np.array(target_stances(jumps, stance), dtype=np.int64).reshape(-1)
         rot, origin = _base(q)

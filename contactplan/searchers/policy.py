@@ -1,0 +1,182 @@
+"""A learned locomotion policy in place of the search: it picks the next two stances before every jump while
+the robot moves (paper sec. 3.1 and 4.1), executed in physics with the same MPC and whole-body control."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+import numpy as np
+
+from contactplan.config import configure, require
+from contactplan.problems.base import Evaluation, SearchResult
+from contactplan.registry import SEARCHERS
+
+__all__ = ["PolicyPlanner", "PolicySearch", "PolicySearchConfig"]
+
+
+@dataclass(frozen=True, kw_only=True)
+class PolicySearchConfig:
+    """Parameters of :class:`PolicySearch` (``searcher: policy``).
+
+    ``checkpoint``: a trained locomotion model (``job=train`` of ``mlp``, ``pointer_net`` or ``unet1d``;
+    a relative path is taken from the working directory, else from the repository root).
+    ``sampling_steps``: DDIM steps of a diffusion model (None: the model's own, 15).
+    ``max_calls``: policy calls (jumps planned) at most; a plan not at the goal after them fails.
+    """
+
+    name: str = "policy"
+    checkpoint: str = "checkpoints/stones_unet1d.pt"
+    sampling_steps: int | None = None
+    max_calls: int = 12
+
+    def __post_init__(self) -> None:
+        require(bool(self.checkpoint), "checkpoint", "is empty: give a trained model's checkpoint file")
+        steps = self.sampling_steps
+        ok = steps is None or (isinstance(steps, int) and steps >= 1)
+        require(ok, "sampling_steps", f"must be an integer >= 1 or null, got {steps!r}")
+        require(isinstance(self.max_calls, int) and self.max_calls >= 1, "max_calls", "must be >= 1")
+
+
+class PolicyPlanner:
+    """The ``on_stance`` hook of ``JumpMPCExecutor.run`` that asks a model for the next two stances.
+
+    At the start of each stance (before its jump) the state is encoded in the base frame
+    (``problems/stepping_stones/encoding.py``), the model samples the 8 next foot positions (``sample``:
+    base frame, m), they are mapped to the world and each projected onto the nearest available stone (a
+    pointer network's chosen stones are taken as they are). The plan ends where a stance is the goal.
+
+    Args:
+        model: a locomotion model with ``sample(batch, generator=..., steps=...)``.
+        terrain: the map; robot: Solo12; generator: the torch generator of the model's noise.
+        steps: DDIM steps (None: the model's); max_calls: policy calls at most.
+
+    Attributes:
+        calls: one dict per call: ``stance`` (its index), ``latency_ms`` (the model's sample call),
+            ``projection_m`` (8,) distances of the predictions to their stones, ``stances`` (the two).
+    """
+
+    def __init__(
+        self, model: Any, terrain: Any, robot: Any, *, generator: Any, steps: int | None, max_calls: int
+    ) -> None:
+        self.model, self.terrain, self.robot = model, terrain, robot
+        self.generator, self.steps, self.max_calls = generator, steps, max_calls
+        self.calls: list[dict[str, Any]] = []
+
+    def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
+        import torch
+
+        from contactplan.problems.stepping_stones.encoding import encode_sample, project_to_stones, to_world
+
+        terrain = self.terrain
+        if tuple(jumps[stance]) == tuple(terrain.goal):
+            return None  # on the goal: it stands
+        if len(self.calls) >= self.max_calls:
+            return None  # the plan ends where it is (not at the goal: a failure)
+        sample = encode_sample(terrain, q, v, self.robot.foot_positions(q), terrain.goal)
+        batch = {key: torch.from_numpy(np.asarray(value))[None] for key, value in sample.items()}
+        t0 = time.perf_counter()
+        out = self.model.sample(batch, generator=self.generator, steps=self.steps)
+        latency = 1e3 * (time.perf_counter() - t0)
+        targets = out["targets"][0].double().numpy()
+        world = to_world(q, targets)
+        if "indices" in out:
+            ids = out["indices"][0].numpy().astype(int)
+            errors = np.linalg.norm(world - terrain.stones[ids], axis=1)
+        else:
+            ids, errors = project_to_stones(terrain, world)
+        first, second = tuple(int(i) for i in ids[:4]), tuple(int(i) for i in ids[4:])
+        self.calls.append(
+            {"stance": stance, "latency_ms": latency, "projection_m": errors, "stances": [first, second]}
+        )
+        return [first] if first == tuple(terrain.goal) else [first, second]
+
+
+@SEARCHERS.register("policy", config=PolicySearchConfig)
+class PolicySearch:
+    """A trained policy that plans while the robot executes (no tree): one closed-loop physics run of the
+    task's physics checker whose stances come from :class:`PolicyPlanner`.
+
+    ``search`` returns "found" when the robot stood on the goal stones (the checker's success test) with
+    the goal the plan's last stance; ``state`` every stance executed (``evaluation.solution`` is the
+    execution; its ``jumps`` the same stances), ``n_checks`` 1 (the execution), ``n_iterations`` the policy
+    calls. ``stats``: ``policy_calls``, ``latency_ms_median`` / ``_p95``, ``projection_mm_mean`` / ``_max``.
+    ``stopped_by``: "found", "max_calls" (not at the goal after them) or "execution" (the physics run
+    failed: ``evaluation.solution.reason``). The model's noise comes from ``rng``.
+    """
+
+    #: the problems it plans for (it needs their encoder and a physics checker)
+    problems: ClassVar[tuple[str, ...]] = ("stepping_stones",)
+
+    def __init__(self, cfg: PolicySearchConfig | None = None, *, model: Any = None, **params: Any) -> None:
+        from contactplan.learning.checkpoint import load_checkpoint
+        from contactplan.models.cube_guide import checkpoint_path
+
+        cfg = configure(PolicySearchConfig, cfg, params)
+        if model is not None:
+            raise ValueError("searcher 'policy' takes its model from checkpoint (method.model must be null)")
+        self.cfg = cfg
+        self.model, self.meta = load_checkpoint(checkpoint_path(cfg.checkpoint))
+        if not callable(getattr(self.model, "sample", None)):
+            raise ValueError(
+                f"searcher.checkpoint {cfg.checkpoint}: model {type(self.model).__name__} has no sample() "
+                "(a locomotion policy: mlp, pointer_net or unet1d)"
+            )
+
+    def search(self, problem: Any, solver: Any, *, rng: np.random.Generator) -> SearchResult:
+        import torch
+
+        executor = getattr(problem.checker, "executor", None)
+        if executor is None or not hasattr(problem, "terrain"):
+            raise ValueError(
+                "searcher 'policy' plans stepping-stone tasks executed in physics (problem=stepping_stones, "
+                f"checker=physics); got {type(problem).__name__} with {type(problem.checker).__name__}"
+            )
+        terrain = problem.terrain
+        generator = torch.Generator().manual_seed(int(rng.integers(2**62)))
+        planner = PolicyPlanner(
+            self.model,
+            terrain,
+            executor.robot,
+            generator=generator,
+            steps=self.cfg.sampling_steps,
+            max_calls=self.cfg.max_calls,
+        )
+        t0 = time.perf_counter()
+        with torch.inference_mode():
+            result = executor.run(terrain, [terrain.start], solver, on_stance=planner, goal=terrain.goal)
+        wall = time.perf_counter() - t0
+        problem.timing["checker_s"] = problem.timing.get("checker_s", 0.0) + wall
+        for key, value in result.stats.items():
+            problem.timing[f"checker_{key}"] = problem.timing.get(f"checker_{key}", 0.0) + float(value)
+        jumps = [tuple(s) for s in result.jumps]
+        at_goal = jumps[-1] == tuple(terrain.goal)
+        found = bool(result.success) and at_goal
+        latency = [c["latency_ms"] for c in planner.calls]
+        errors = np.concatenate([c["projection_m"] for c in planner.calls]) if planner.calls else np.zeros(0)
+        stats = {
+            "policy_calls": float(len(planner.calls)),
+            "latency_ms_median": float(np.median(latency)) if latency else float("nan"),
+            "latency_ms_p95": float(np.percentile(latency, 95)) if latency else float("nan"),
+            "projection_mm_mean": 1e3 * float(errors.mean()) if errors.size else float("nan"),
+            "projection_mm_max": 1e3 * float(errors.max()) if errors.size else float("nan"),
+            "check_time_s": wall,
+        }
+        reward = problem.reward_weight if found else -problem.reward_weight
+        if found:
+            stop = "found"
+        elif not at_goal and len(planner.calls) >= self.cfg.max_calls:
+            stop = "max_calls"  # the policy did not reach the goal in its calls
+        else:
+            stop = "execution"  # the physics run failed (evaluation.solution.reason says how)
+        return SearchResult(
+            status="found" if found else "no_plan",
+            state=tuple(jumps),
+            evaluation=Evaluation(reward=reward, feasible=found, solution=result, time_s=wall),
+            n_checks=1,
+            n_iterations=max(len(planner.calls), 1),
+            time_s=wall,
+            stats=stats,
+            stopped_by=stop,
+        )

@@ -1,0 +1,95 @@
+"""The locomotion policy's samples: base-frame features of a known state, masking, targets, projection."""
+
+import numpy as np
+import pytest
+
+from contactplan.problems.stepping_stones.encoding import (
+    DemonstrationRecorder,
+    encode_sample,
+    project_to_stones,
+    target_stances,
+    to_world,
+)
+from contactplan.problems.stepping_stones.terrain import generate_terrain
+
+
+def yaw_quaternion(angle: float) -> np.ndarray:
+    return np.array([0.0, 0.0, np.sin(angle / 2), np.cos(angle / 2)])
+
+
+@pytest.fixture
+def terrain():
+    return generate_terrain(rng=np.random.default_rng(4), n_removed=12, alpha_xy=0.5)
+
+
+def state(base, quat, lin=(0.0, 0.0, 0.0), ang=(0.0, 0.0, 0.0)):
+    q = np.zeros(19)
+    q[:3], q[3:7] = base, quat
+    v = np.zeros(18)
+    v[:3], v[3:6] = lin, ang
+    return q, v
+
+
+def test_a_base_turned_a_quarter_left_sees_the_world_turned_a_quarter_right(terrain):
+    base = np.array([0.3, -0.2, 0.35])
+    q, v = state(base, yaw_quaternion(np.pi / 2), lin=(0.4, 0.0, 0.1), ang=(0.0, 0.0, 1.5))
+    feet = terrain.stones[list(terrain.start)]
+    out = encode_sample(terrain, q, v, feet, terrain.goal)
+    # a point 1 m ahead of the base in the world (+x) lies 1 m to the base's right (-y)
+    rel = terrain.stones - base
+    expected = np.stack([rel[:, 1], -rel[:, 0], rel[:, 2]], axis=1)
+    np.testing.assert_allclose(out["stones"], expected, atol=1e-6)
+    np.testing.assert_allclose(out["state"][:12].reshape(4, 3), expected[list(terrain.start)], atol=1e-6)
+    np.testing.assert_allclose(out["state"][12:], [0.4, 0.0, 0.1, 0.0, 0.0, 1.5], atol=1e-7)  # base frame
+    np.testing.assert_allclose(out["goal"].reshape(4, 3), expected[list(terrain.goal)], atol=1e-6)
+    assert out["stones"].dtype == np.float32 and out["state"].shape == (18,) and out["goal"].shape == (12,)
+    # and back: the base-frame stones map to the world
+    np.testing.assert_allclose(to_world(q, out["stones"]), terrain.stones, atol=1e-6)
+
+
+def test_removed_stones_are_masked_in_place(terrain):
+    q, v = state([0.0, 0.0, 0.3], [0.0, 0.0, 0.0, 1.0])
+    out = encode_sample(terrain, q, v, np.zeros((4, 3)), terrain.goal)
+    assert out["stones"].shape == (terrain.n_stones, 3)
+    assert not out["stone_mask"][terrain.removed].any()
+    assert out["stone_mask"].sum() == terrain.n_stones - len(terrain.removed)
+    # a removed stone keeps its position (masked, not moved)
+    r = int(terrain.removed[0])
+    np.testing.assert_allclose(out["stones"][r], terrain.stones[r] - [0.0, 0.0, 0.3], atol=1e-6)
+
+
+def test_targets_are_the_next_two_stances_and_the_goal_repeats_at_the_end():
+    jumps = [(1, 2, 3, 4), (1, 2, 3, 4), (5, 6, 7, 8), (9, 10, 11, 12)]
+    assert target_stances(jumps, 0) == [(1, 2, 3, 4), (5, 6, 7, 8)]
+    assert target_stances(jumps, 2) == [(9, 10, 11, 12), (9, 10, 11, 12)]
+    with pytest.raises(ValueError, match="no jump after it"):
+        target_stances(jumps, 3)
+
+
+def test_projection_picks_the_nearest_available_stone_and_reports_the_distance(terrain):
+    removed = int(terrain.removed[0])
+    free = int(np.flatnonzero(terrain.available)[0])
+    points = np.stack([terrain.stones[free] + [0.01, 0.0, 0.0], terrain.stones[removed]])
+    ids, err = project_to_stones(terrain, points)
+    assert ids[0] == free and err[0] == pytest.approx(0.01)
+    # a point on a removed stone goes to an available neighbour, never to the removed stone
+    assert ids[1] != removed and terrain.available[ids[1]]
+    nearest = np.linalg.norm(terrain.stones[terrain.available] - terrain.stones[removed], axis=1).min()
+    assert err[1] == pytest.approx(nearest)
+
+
+def test_the_recorder_writes_base_frame_targets_of_the_plan(terrain):
+    class Robot:
+        def foot_positions(self, q):
+            return terrain.stones[list(terrain.start)]
+
+    jumps = [terrain.start, terrain.start, terrain.goal]
+    recorder = DemonstrationRecorder(terrain, Robot())
+    q, v = state([0.1, 0.0, 0.3], yaw_quaternion(0.3))
+    assert recorder(1, q, v, jumps) is None  # it never changes the plan
+    (sample,) = recorder.samples
+    assert list(sample["target_index"]) == [*terrain.goal, *terrain.goal]
+    np.testing.assert_allclose(
+        to_world(q, sample["target"]), terrain.stones[[*terrain.goal, *terrain.goal]], atol=1e-6
+    )
+    assert int(sample["jump"]) == 1
