@@ -88,7 +88,7 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
         }
         log.info("map seed %s is unreachable: %s", task.terrain.seed, why)
         return row, {}
-    result = _search_widening(task, comp, rng)
+    result = search_widening(task, comp, rng)
     row: dict[str, Any] = {
         "seed": task.terrain.seed,
         **search_columns(result),
@@ -168,7 +168,7 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
     return row, plan
 
 
-def _search_widening(task: Any, comp: LocomotionComponents, rng: np.random.Generator) -> Any:
+def search_widening(task: Any, comp: LocomotionComponents, rng: np.random.Generator) -> Any:
     """Search ``task``; when the search checked every plan within the horizon and none passed, widen the
     horizon by one jump (``task.widen_horizon``) and search again on what is left of the budget (a plan
     checked before is not checked again). Returns one ``SearchResult`` over all the rounds."""

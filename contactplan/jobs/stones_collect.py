@@ -17,7 +17,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from contactplan.config import ConfigError, at_least, counts, make_config, one_of, require
-from contactplan.jobs.locomotion import build_locomotion
+from contactplan.jobs.locomotion import build_locomotion, search_widening
 from contactplan.jobs.trials import Trial, TrialRunner, task_seed
 from contactplan.registry import JOBS
 
@@ -163,7 +163,8 @@ def find_paths(
     comp: Any, terrain: Any, job: StonesCollectJobConfig, seed: np.random.SeedSequence
 ) -> tuple[list[list[tuple[int, ...]]], dict[str, Any]]:
     """Up to ``job.n_paths`` distinct plans of the method's search on ``terrain`` (its goal) that executed
-    in its check: each search after the first excludes the plans found before (``task.exclude``).
+    in its check: each search after the first excludes the plans found before (``task.exclude``); a search
+    that checked every plan within the horizon widens it by a jump, as the benchmark's does.
 
     Returns:
         (the plans, each the list of its stances, start repeats included; counters: searches, checks,
@@ -178,7 +179,10 @@ def find_paths(
     for k in range(job.path_searches):
         if len(plans) >= job.n_paths:
             break
-        result = comp.searcher.search(task, comp.solver, rng=np.random.default_rng([*seed.entropy, k]))
+        rng = np.random.default_rng(
+            np.random.SeedSequence([*np.atleast_1d(seed.entropy), *seed.spawn_key, k])
+        )
+        result = search_widening(task, comp, rng)
         stats["searches"] += 1
         stats["checks"] += result.n_checks
         stats["search_s"] += result.time_s
@@ -196,13 +200,14 @@ def stones_collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[s
 
     Map m is drawn from SeedSequence([seed, 0, m]) and its goals from SeedSequence([seed, 1, m]); the
     searches and perturbations of (map m, goal g) from SeedSequence([seed, 2 + g, m]). Each shard's meta
-    holds the map's seed, its goal, the plans executed and the executions' outcomes; the dataset's shards
+    holds the map's seed, its goal, the plans executed, the executions' outcomes and ``terrain_file``, the
+    map with its goal (``terrains/<shard>.json`` in the dataset, ``load_terrain`` reads it); the shards
     hold the fields of ``contactplan.problems.stepping_stones.encoding`` plus int32 ``map``, ``goal_id``,
     ``path``, ``repeat`` and ``jump``. Writes ``trials.jsonl`` / ``.md`` of the run. Metrics:
     ``collect/units``, ``collect/samples``, ``collect/plans``, ``collect/execution_success``.
     """
     from contactplan.learning.shards import shard_exists, write_shard
-    from contactplan.problems.stepping_stones.terrain import goal_candidates, terrain_with_goal
+    from contactplan.problems.stepping_stones.terrain import goal_candidates, save_terrain, terrain_with_goal
 
     job = make_config(StonesCollectJobConfig, cfg.job, path="job")
     if cfg.checker.name != "physics":
@@ -286,8 +291,13 @@ def stones_collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[s
             samples["path"] = samples["path"].astype(np.int32)
             samples["repeat"] = samples["repeat"].astype(np.int32)
             samples["jump"] = samples["jump"].astype(np.int32)
+            # the map with its goal beside the shard (written first: the shard marks the unit done)
+            terrain_file = Path("terrains") / f"{name}.json"
+            save_terrain(terrain, root / terrain_file)
             meta = {
                 "dataset": job.dataset,
+                "seed": int(cfg.seed),
+                "terrain_file": str(terrain_file),
                 "map": m,
                 "terrain_seed": terrain.seed,
                 "goal": list(terrain.goal),

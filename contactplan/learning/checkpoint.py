@@ -42,6 +42,7 @@ def save_checkpoint(
     model_config: dict[str, Any],
     model: nn.Module,
     meta: dict[str, Any] | None = None,
+    dtype: torch.dtype | None = None,
 ) -> Path:
     """Write ``{"format", "model", "config", "state_dict", "meta"}`` to ``path``, atomically (a temporary
     file beside it, then a rename), creating its folder.
@@ -52,6 +53,8 @@ def save_checkpoint(
         model_config: the builder's keyword parameters (plain values: numbers, strings, lists, tuples).
         model: the trained module; its state dict is stored on the CPU.
         meta: plain, JSON-like information (dataset, epochs, metrics).
+        dtype: store the floating-point tensors in this dtype (e.g. ``torch.float16``: half the file; the
+            model loads them back into its own dtype); None: as they are.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -59,7 +62,10 @@ def save_checkpoint(
         "format": FORMAT,
         "model": str(model_name),
         "config": dict(model_config),
-        "state_dict": {k: v.detach().cpu().clone() for k, v in model.state_dict().items()},
+        "state_dict": {
+            k: v.detach().cpu().to(dtype if dtype is not None and v.is_floating_point() else v.dtype).clone()
+            for k, v in model.state_dict().items()
+        },
         "meta": dict(meta or {}),
     }
     tmp = path.with_name(f".tmp-{path.name}-{os.getpid()}")

@@ -152,7 +152,7 @@ def test_graph_reward_without_the_shape_rule_is_refused_naming_the_key():
 
 
 def test_when_every_plan_of_fewest_jumps_fails_the_horizon_grows_by_one():
-    from contactplan.jobs.locomotion import _search_widening
+    from contactplan.jobs.locomotion import search_widening
 
     class LongPlansOnly(AnyPlan):
         def check(self, terrain, jumps, solver):
@@ -166,7 +166,7 @@ def test_when_every_plan_of_fewest_jumps_fails_the_horizon_grows_by_one():
     comp = dataclasses.make_dataclass("C", ["searcher", "solver"])(
         MCTS(budget=50, rollout_depth=1, unvisited="greedy"), None
     )
-    result = _search_widening(task, comp, np.random.default_rng(0))
+    result = search_widening(task, comp, np.random.default_rng(0))
     assert result.status == "found" and task.horizon() == 3 and result.stats["rounds"] == 2
     assert len(checker.calls) == result.n_checks == len({tuple(map(tuple, c)) for c in checker.calls})
     assert comp.searcher.budget == 50  # restored
