@@ -1,4 +1,5 @@
-"""Job ``train``: a cube model (policy-value network or feasibility classifier) on a search dataset."""
+"""Job ``train``: a cube model (policy-value network or feasibility classifier) on a search dataset, or a
+locomotion policy (mlp, pointer_net, unet1d) on a stepping-stone dataset."""
 
 from __future__ import annotations
 
@@ -27,7 +28,17 @@ from contactplan.registry import JOBS, MODELS
 
 log = logging.getLogger(__name__)
 
-LOSSES = ("policy_value", "feasibility")
+LOSSES = ("policy_value", "feasibility", "stance_regression", "pointer", "diffusion")
+#: The losses of the locomotion policies: they read a stepping-stone dataset (StonesDataModule).
+STONES_LOSSES = ("stance_regression", "pointer", "diffusion")
+#: The loss of each model when ``job.loss`` is not given.
+MODEL_LOSS = {
+    "policy_value": "policy_value",
+    "feasibility": "feasibility",
+    "mlp": "stance_regression",
+    "pointer_net": "pointer",
+    "unet1d": "diffusion",
+}
 #: The rows each loss trains on (SPEC: the classifier on all nodes, the network on positive nodes only).
 LOSS_SUBSET = {"policy_value": "feasible", "feasibility": "all"}
 #: ``contactplan.learning.datamodule.SUBSETS`` (not imported here: a config check imports no Lightning).
@@ -43,17 +54,22 @@ class TrainJobConfig:
 
     ``loss``: ``policy_value`` (policy cross-entropy against ``policy_target`` + ``value_weight`` * value
     MSE, on the feasible rows) or
-    ``feasibility`` (class-balanced BCE on the labelled rows); None: the model's name. SPEC's recipe: Adam,
-    batch 128, 300 epochs. ``max_steps`` -1: no step limit. ``patience``: early stopping on ``val/loss``
-    after that many epochs without improvement (None: train all ``max_epochs``). ``limit_val_batches``:
-    Lightning's (a fraction or a number of batches). The best model by ``val/loss`` is written to
-    ``checkpoints/<model>.pt``.
+    ``feasibility`` (class-balanced BCE on the labelled rows), both on a cube dataset (Adam; SPEC's recipe:
+    batch 128, 300 epochs); or, on a stepping-stone dataset split by map (StonesDataModule; the stones
+    reshuffled every batch when ``shuffle_stones``), ``stance_regression`` (MSE of the 8 foot targets),
+    ``pointer`` (cross-entropy of the 8 pointers) or ``diffusion`` (DDPM ε-MSE with an EMA of the weights,
+    ``ema_decay``; a cosine learning rate after ``warmup_steps``; the EMA model is the checkpoint's; the
+    model's ``target_low`` / ``target_high`` are set to the training targets' range ± ``target_margin``
+    m), all with AdamW. None: the model's (``MODEL_LOSS``). ``max_steps`` -1: no step limit. ``patience``:
+    early stopping on ``val/loss`` after that many epochs without improvement (None: train all
+    ``max_epochs``). ``limit_val_batches``: Lightning's (a fraction or a number of batches). The best model
+    by ``val/loss`` is written to ``checkpoints/<model>.pt``.
     """
 
     reads: ClassVar[tuple[str, ...]] = ()
     name: str = "train"
     model: Any = None  # the model node (name: and its parameters), built by MODELS with path job.model
-    loss: str | None = None  # policy_value | feasibility (None: the model's name)
+    loss: str | None = None  # policy_value | feasibility | stance_regression | pointer | diffusion
     dataset_dir: str = "outputs/datasets/cube"
     subset: str | None = None  # all | labelled | feasible (None: the loss's: feasible / all)
     # the policy target (loss policy_value): policy_plans, the next modes of the feasible checked plans below
@@ -75,6 +91,11 @@ class TrainJobConfig:
     num_workers: int = 0
     progress: bool = True
     objective: str | None = None  # the metric a sweep optimises (returned by the run)
+    # the locomotion policies' losses (stance_regression, pointer, diffusion)
+    shuffle_stones: bool = True  # a new random order of the stones in every training batch
+    warmup_steps: int = 100  # diffusion: linear warm-up of the learning rate, then a cosine to 0
+    ema_decay: float = 0.995  # diffusion: the EMA's beta
+    target_margin: float = 0.02  # diffusion: m added on each side of the training targets' range
 
     def __post_init__(self) -> None:
         if not isinstance(self.model, Mapping) or "name" not in self.model:
@@ -85,11 +106,12 @@ class TrainJobConfig:
             raise ConfigError("model.name", str(err.args[0])) from None
         if self.loss is None:
             require(
-                self.model["name"] in LOSSES,
+                self.model["name"] in MODEL_LOSS,
                 "loss",
-                f"is not given and model {self.model['name']!r} is not one of {', '.join(LOSSES)}",
+                f"is not given and model {self.model['name']!r} has no default loss "
+                f"({', '.join(MODEL_LOSS)} have); one of {', '.join(LOSSES)}",
             )
-            object.__setattr__(self, "loss", self.model["name"])
+            object.__setattr__(self, "loss", MODEL_LOSS[self.model["name"]])
         one_of(self, "loss", LOSSES)
         if self.subset is not None:
             one_of(self, "subset", SUBSETS)
@@ -106,7 +128,8 @@ class TrainJobConfig:
             f"must be -1 or >= 1, got {self.max_steps!r}",
         )
         positive(self, "lr")
-        at_least(self, 0, "weight_decay", "value_weight", "num_workers")
+        at_least(self, 0, "weight_decay", "value_weight", "num_workers", "warmup_steps", "target_margin")
+        require(0.0 < self.ema_decay < 1.0, "ema_decay", f"must be in (0, 1), got {self.ema_decay!r}")
         v = self.limit_val_batches
         ok = isinstance(v, (int, float)) and not isinstance(v, bool) and v > 0
         ok = ok and (isinstance(v, int) or v <= 1.0)
@@ -159,6 +182,97 @@ def plot_curves(metrics_csv: Path, out: Path, *, best_epoch: int | None = None) 
     return out
 
 
+def _fit(
+    cfg: DictConfig,
+    job: TrainJobConfig,
+    objective: Any,
+    data: Any,
+    *,
+    run_dir: Path,
+    logger: Any,
+    n_train: int,
+) -> tuple[dict[str, float], dict[str, float], tuple[int, int, int, float]]:
+    """Fit ``objective`` on ``data``, reload the best weights by ``val/loss`` into it and validate them.
+
+    Returns:
+        The last epoch's ``train/...`` metrics, the best model's ``val/...`` metrics and (epochs, steps,
+        best epoch, fit time in s).
+    """
+    import lightning.pytorch as pl
+    import torch
+    from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
+    from lightning.pytorch.loggers import CSVLogger, WandbLogger
+
+    loggers: list[Any] = [CSVLogger(save_dir=str(run_dir), name="lightning", version="")]
+    if cfg.logger.name == "wandb":
+        # the run's wandb run, when the logger has one, so that the curves and the final metrics are one run
+        run = getattr(logger, "_run", None)
+        loggers.append(
+            WandbLogger(
+                save_dir=str(run_dir), offline=True, project=cfg.logger.get("project"), experiment=run
+            )
+        )
+    best = ModelCheckpoint(
+        dirpath=run_dir / "lightning" / "checkpoints",
+        monitor="val/loss",
+        mode="min",
+        filename="best-{epoch}",
+        save_last=True,
+        auto_insert_metric_name=False,
+    )
+    callbacks: list[Any] = [best]
+    if job.patience is not None:
+        # judged after each validation only (a run cut by max_steps mid-epoch has no val/loss at its end)
+        callbacks.append(
+            EarlyStopping(
+                monitor="val/loss", mode="min", patience=job.patience, check_on_train_epoch_end=False
+            )
+        )
+    steps_per_epoch = math.ceil(n_train / job.batch_size)
+    trainer = pl.Trainer(
+        accelerator=job.accelerator,
+        devices=1,
+        max_epochs=job.max_epochs,
+        max_steps=job.max_steps,
+        limit_val_batches=job.limit_val_batches,
+        deterministic=True,
+        enable_progress_bar=job.progress,
+        enable_model_summary=False,
+        num_sanity_val_steps=0,
+        logger=loggers,
+        callbacks=callbacks,
+        log_every_n_steps=max(1, min(50, steps_per_epoch)),
+        default_root_dir=str(run_dir),
+    )
+    start = time.perf_counter()
+    trainer.fit(objective, datamodule=data)
+    time_s = time.perf_counter() - start
+    train_metrics = {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("train/")}
+    epochs, steps = trainer.current_epoch, trainer.global_step
+
+    best_path = best.best_model_path
+    if best_path:
+        state = torch.load(best_path, map_location="cpu", weights_only=False)
+        objective.load_state_dict(state["state_dict"])
+        best_epoch = int(state.get("epoch", -1))
+    else:  # no validation ran (cannot happen with a val split; kept for safety)
+        best_epoch = -1
+    # the best model's validation metrics, by a trainer with no logger (they are not a point of the curves)
+    checker = pl.Trainer(
+        accelerator=job.accelerator,
+        devices=1,
+        limit_val_batches=job.limit_val_batches,
+        deterministic=True,
+        enable_progress_bar=False,
+        enable_model_summary=False,
+        enable_checkpointing=False,
+        logger=False,
+    )
+    (val_metrics,) = checker.validate(objective, datamodule=data, verbose=False)
+    val_metrics = {k: float(v) for k, v in val_metrics.items() if k.startswith("val/")}
+    return train_metrics, val_metrics, (epochs, steps, best_epoch, time_s)
+
+
 @JOBS.register("train", config=TrainJobConfig)
 def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """Train ``job.model`` with the objective ``job.loss`` on ``job.dataset_dir``.
@@ -171,9 +285,6 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
     ``train/steps``, ``train/samples``, ``val/samples``, ``train/time_s``, ``model/parameters``.
     """
     import lightning.pytorch as pl
-    import torch
-    from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
-    from lightning.pytorch.loggers import CSVLogger, WandbLogger
 
     from contactplan.learning.checkpoint import model_config_of, save_checkpoint
     from contactplan.learning.datamodule import CubeSearchDataModule
@@ -183,6 +294,8 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
     job = make_config(TrainJobConfig, cfg.job, path="job")
     seed = int(cfg.seed)
     pl.seed_everything(seed, workers=True, verbose=False)
+    if job.loss in STONES_LOSSES:
+        return _train_stones(cfg, job, seed=seed, run_dir=run_dir, logger=logger)
     subset = job.subset or LOSS_SUBSET[job.loss]
     data = CubeSearchDataModule(
         job.dataset_dir,
@@ -225,73 +338,9 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
         len(data.val_tasks),
     )
 
-    loggers: list[Any] = [CSVLogger(save_dir=str(run_dir), name="lightning", version="")]
-    if cfg.logger.name == "wandb":
-        # the run's wandb run, when the logger has one, so that the curves and the final metrics are one run
-        run = getattr(logger, "_run", None)
-        loggers.append(
-            WandbLogger(
-                save_dir=str(run_dir), offline=True, project=cfg.logger.get("project"), experiment=run
-            )
-        )
-    best = ModelCheckpoint(
-        dirpath=run_dir / "lightning" / "checkpoints",
-        monitor="val/loss",
-        mode="min",
-        filename="best-{epoch}",
-        save_last=True,
-        auto_insert_metric_name=False,
+    train_metrics, val_metrics, (epochs, steps, best_epoch, time_s) = _fit(
+        cfg, job, objective, data, run_dir=run_dir, logger=logger, n_train=len(data.train_set)
     )
-    callbacks: list[Any] = [best]
-    if job.patience is not None:
-        # judged after each validation only (a run cut by max_steps mid-epoch has no val/loss at its end)
-        callbacks.append(
-            EarlyStopping(
-                monitor="val/loss", mode="min", patience=job.patience, check_on_train_epoch_end=False
-            )
-        )
-    steps_per_epoch = math.ceil(len(data.train_set) / job.batch_size)
-    trainer = pl.Trainer(
-        accelerator=job.accelerator,
-        devices=1,
-        max_epochs=job.max_epochs,
-        max_steps=job.max_steps,
-        limit_val_batches=job.limit_val_batches,
-        deterministic=True,
-        enable_progress_bar=job.progress,
-        enable_model_summary=False,
-        num_sanity_val_steps=0,
-        logger=loggers,
-        callbacks=callbacks,
-        log_every_n_steps=max(1, min(50, steps_per_epoch)),
-        default_root_dir=str(run_dir),
-    )
-    start = time.perf_counter()
-    trainer.fit(objective, datamodule=data)
-    time_s = time.perf_counter() - start
-    train_metrics = {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("train/")}
-    epochs, steps = trainer.current_epoch, trainer.global_step
-
-    best_path = best.best_model_path
-    if best_path:
-        state = torch.load(best_path, map_location="cpu", weights_only=False)
-        objective.load_state_dict(state["state_dict"])
-        best_epoch = int(state.get("epoch", -1))
-    else:  # no validation ran (cannot happen with a val split; kept for safety)
-        best_epoch = -1
-    # the best model's validation metrics, by a trainer with no logger (they are not a point of the curves)
-    checker = pl.Trainer(
-        accelerator=job.accelerator,
-        devices=1,
-        limit_val_batches=job.limit_val_batches,
-        deterministic=True,
-        enable_progress_bar=False,
-        enable_model_summary=False,
-        enable_checkpointing=False,
-        logger=False,
-    )
-    (val_metrics,) = checker.validate(objective, datamodule=data, verbose=False)
-    val_metrics = {k: float(v) for k, v in val_metrics.items() if k.startswith("val/")}
 
     meta = {
         "loss": job.loss,
@@ -326,6 +375,144 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
             meta={**meta, "run_dir": str(run_dir)},
         )
         log.info("train: exported the best model to %s", exported)
+    log.info(
+        "train: %d epochs, %d steps in %.1f s; best epoch %d, val/loss %.4f; %s%s",
+        epochs,
+        steps,
+        time_s,
+        best_epoch,
+        val_metrics.get("val/loss", float("nan")),
+        ckpt,
+        f", {figure}" if figure else "",
+    )
+    return {
+        **train_metrics,
+        **val_metrics,
+        "train/epochs": float(epochs),
+        "train/steps": float(steps),
+        "train/best_epoch": float(best_epoch),
+        "train/samples": float(len(data.train_set)),
+        "val/samples": float(len(data.val_set)),
+        "train/time_s": time_s,
+        "model/parameters": float(n_params),
+    }
+
+
+def _train_stones(
+    cfg: DictConfig, job: TrainJobConfig, *, seed: int, run_dir: Path, logger: Any
+) -> dict[str, float]:
+    """``train_job`` for the locomotion policies (losses :data:`STONES_LOSSES`) on a stepping-stone
+    dataset; the same outputs and metrics (``val/...`` of the loss's objective)."""
+    import dataclasses
+
+    from omegaconf import OmegaConf
+
+    from contactplan.learning.checkpoint import model_config_of, save_checkpoint
+    from contactplan.learning.stones_datamodule import StonesDataModule
+
+    data = StonesDataModule(
+        job.dataset_dir,
+        val_fraction=job.val_fraction,
+        batch_size=job.batch_size,
+        seed=seed,
+        shuffle_stones=job.shuffle_stones,
+    )
+    data.setup("fit")
+    node = job.model if isinstance(job.model, dict) else OmegaConf.to_container(job.model, resolve=True)
+    node = dict(node)
+    config_cls = MODELS.config_of(str(node["name"]))
+    fields = {f.name for f in dataclasses.fields(config_cls)} if config_cls is not None else set()
+    target_range = None
+    if {"target_low", "target_high"} <= fields:
+        # the normalisation box of the targets: the training split's range, widened by the margin
+        low, high = data.target_range()
+        target_range = (
+            [round(v - job.target_margin, 6) for v in low],
+            [round(v + job.target_margin, 6) for v in high],
+        )
+        node["target_low"], node["target_high"] = target_range
+    model = MODELS.build(node, path="job.model")
+    model_name = str(node["name"])
+    n_stones = getattr(model.config, "n_stones", data.n_stones)
+    if n_stones != data.n_stones:
+        raise ConfigError(
+            "job.model.n_stones",
+            f"= {n_stones} but the samples of {job.dataset_dir} have {data.n_stones} stones; "
+            f"set job.model.n_stones={data.n_stones}",
+        )
+    steps_per_epoch = math.ceil(len(data.train_set) / job.batch_size)
+    total_steps = job.max_steps if job.max_steps > 0 else job.max_epochs * steps_per_epoch
+    if job.loss == "stance_regression":
+        from contactplan.learning.stance_regression_objective import StanceRegressionObjective
+
+        objective: Any = StanceRegressionObjective(model, lr=job.lr, weight_decay=job.weight_decay)
+    elif job.loss == "pointer":
+        from contactplan.learning.pointer_objective import PointerObjective
+
+        objective = PointerObjective(model, lr=job.lr, weight_decay=job.weight_decay)
+    else:
+        from contactplan.learning.diffusion_objective import DiffusionObjective
+
+        objective = DiffusionObjective(
+            model,
+            lr=job.lr,
+            weight_decay=job.weight_decay,
+            warmup_steps=job.warmup_steps,
+            total_steps=total_steps,
+            ema_decay=job.ema_decay,
+        )
+    n_params = sum(p.numel() for p in model.parameters() if p.requires_grad)
+    log.info(
+        "train %s (%d parameters, loss %s) on %s: %d train / %d val samples, split by %s (%d / %d)",
+        model_name,
+        n_params,
+        job.loss,
+        job.dataset_dir,
+        len(data.train_set),
+        len(data.val_set),
+        data.split_by,
+        len(data.train_groups),
+        len(data.val_groups),
+    )
+    train_metrics, val_metrics, (epochs, steps, best_epoch, time_s) = _fit(
+        cfg, job, objective, data, run_dir=run_dir, logger=logger, n_train=len(data.train_set)
+    )
+    # the diffusion objective's EMA weights are the policy (what its validation measured)
+    exported = getattr(objective, "ema_model", model)
+    meta = {
+        "loss": job.loss,
+        "dataset_dir": str(Path(job.dataset_dir).resolve()),
+        "dataset_meta": data.meta,
+        "split_by": data.split_by,
+        "train_groups": data.train_groups,
+        "val_groups": data.val_groups,
+        "n_stones": data.n_stones,
+        "shuffle_stones": job.shuffle_stones,
+        "target_range": target_range,
+        "ema": exported is not model,
+        "seed": seed,
+        "epochs": epochs,
+        "steps": steps,
+        "best_epoch": best_epoch,
+        "metrics": {**train_metrics, **val_metrics},
+    }
+    ckpt = save_checkpoint(
+        run_dir / "checkpoints" / f"{model_name}.pt",
+        model_name=model_name,
+        model_config=model_config_of(model),
+        model=exported,
+        meta=meta,
+    )
+    figure = plot_curves(run_dir / "lightning" / "metrics.csv", run_dir / "curves.png", best_epoch=best_epoch)
+    if job.export:
+        path = save_checkpoint(
+            job.export,
+            model_name=model_name,
+            model_config=model_config_of(model),
+            model=exported,
+            meta={**meta, "run_dir": str(run_dir)},
+        )
+        log.info("train: exported the best model to %s", path)
     log.info(
         "train: %d epochs, %d steps in %.1f s; best epoch %d, val/loss %.4f; %s%s",
         epochs,

@@ -1,0 +1,210 @@
+"""The Lightning data module over a dataset of stepping-stone samples (``job=collect``'s stones shards)."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import Any
+
+import lightning.pytorch as pl
+import numpy as np
+import torch
+from torch import Tensor
+from torch.utils.data import DataLoader, IterableDataset
+
+from contactplan.learning.datamodule import TensorRows, split_tasks
+from contactplan.learning.shards import ShardDataset
+
+log = logging.getLogger(__name__)
+
+__all__ = ["STONES_FIELDS", "StoneBatches", "StonesDataModule", "permute_stones"]
+
+#: The fields a locomotion model or its loss reads, and their torch dtypes (``map`` etc. are left out).
+STONES_FIELDS: dict[str, torch.dtype] = {
+    "stones": torch.float32,
+    "stone_mask": torch.bool,
+    "state": torch.float32,
+    "goal": torch.float32,
+    "target": torch.float32,
+    "target_index": torch.long,
+}
+#: The bookkeeping fields that name a run (one perturbed execution of one plan), in order.
+RUN_FIELDS = ("map", "goal_id", "path", "repeat")
+
+
+def permute_stones(batch: dict[str, Tensor], perm: Tensor) -> dict[str, Tensor]:
+    """``batch`` with its stones in the order ``perm`` (N,): ``stones`` and ``stone_mask`` reordered along
+    N, ``target_index`` remapped so that it points at the same stones."""
+    out = dict(batch)
+    out["stones"] = batch["stones"][:, perm]
+    out["stone_mask"] = batch["stone_mask"][:, perm]
+    if "target_index" in batch:
+        inverse = torch.empty_like(perm)
+        inverse[perm] = torch.arange(len(perm))
+        out["target_index"] = inverse[batch["target_index"]]
+    return out
+
+
+class StoneBatches(IterableDataset):
+    """Batches (dicts) of a :class:`TensorRows`, each with one random permutation of its stones.
+
+    Args:
+        rows: the samples.
+        batch_size: rows per batch (the last may be smaller).
+        seed: the generator's seed.
+        shuffle_rows: serve the rows in a random order (else in order).
+        shuffle_stones: permute the N axis of each batch (:func:`permute_stones`).
+        fixed: restart the generator at every pass (the same batches every epoch: validation); else it runs
+            on, so that each epoch has new orders (deterministic for a seed).
+    """
+
+    def __init__(
+        self,
+        rows: TensorRows,
+        *,
+        batch_size: int,
+        seed: int,
+        shuffle_rows: bool,
+        shuffle_stones: bool,
+        fixed: bool,
+    ) -> None:
+        super().__init__()
+        self.rows, self.batch_size, self.seed = rows, int(batch_size), int(seed)
+        self.shuffle_rows, self.shuffle_stones, self.fixed = shuffle_rows, shuffle_stones, fixed
+        self.generator = torch.Generator().manual_seed(self.seed)
+
+    def __len__(self) -> int:
+        return -(-len(self.rows) // self.batch_size)
+
+    def __iter__(self) -> Iterator[dict[str, Tensor]]:
+        g = torch.Generator().manual_seed(self.seed) if self.fixed else self.generator
+        n = len(self.rows)
+        order = torch.randperm(n, generator=g) if self.shuffle_rows else torch.arange(n)
+        n_stones = self.rows.tensors["stones"].shape[1]
+        for start in range(0, n, self.batch_size):
+            batch = self.rows[order[start : start + self.batch_size]]
+            if self.shuffle_stones:
+                batch = permute_stones(batch, torch.randperm(n_stones, generator=g))
+            yield batch
+
+
+class StonesDataModule(pl.LightningDataModule):
+    """Train and validation batches of a stepping-stone dataset, split by map.
+
+    The maps (field ``map``) are split by :func:`~contactplan.learning.datamodule.split_tasks` (seeded,
+    ``val_fraction`` of them held out whole). A dataset of a single map (multimod) is split by run
+    instead: the (map, goal_id, path, repeat) groups, one perturbed execution each, so that no sample of
+    a validation run is seen in training; ``split_by`` says which was used. Every training batch gets a
+    new random order of its stones (SPEC: the order is shuffled every epoch; an LSTM over the stones
+    depends on it); the validation batches one fixed-seed order each (the same every epoch).
+
+    Args:
+        root: the dataset folder.
+        val_fraction: the fraction of maps (or runs) held out, in (0, 1).
+        batch_size: rows per batch.
+        seed: the split's and the shuffling's seed.
+        shuffle_stones: permute the stones (training: each batch anew; validation: fixed).
+        shards: the shard names to use (default: all).
+    """
+
+    def __init__(
+        self,
+        root: str | Path,
+        *,
+        val_fraction: float = 0.2,
+        batch_size: int = 64,
+        seed: int = 0,
+        shuffle_stones: bool = True,
+        shards: Sequence[str] | None = None,
+    ) -> None:
+        super().__init__()
+        if batch_size < 1:
+            raise ValueError(f"batch_size must be >= 1, got {batch_size!r}")
+        self.root = Path(root)
+        self.val_fraction = float(val_fraction)
+        self.batch_size = int(batch_size)
+        self.seed = int(seed)
+        self.shuffle_stones = bool(shuffle_stones)
+        self.shard_names = None if shards is None else list(shards)
+        self.split_by = "map"
+        self.train_groups: list[str] = []
+        self.val_groups: list[str] = []
+        self.meta: dict[str, Any] = {}
+        self.train_set: TensorRows | None = None
+        self.val_set: TensorRows | None = None
+        self._train_batches: StoneBatches | None = None
+
+    def setup(self, stage: str | None = None) -> None:
+        if self.train_set is not None:
+            return
+        dataset = ShardDataset(self.root, shards=self.shard_names)
+        missing = sorted({*STONES_FIELDS, "map"} - set(dataset.fields))
+        if missing:
+            raise ValueError(f"dataset {self.root} lacks the fields {missing} (has {sorted(dataset.fields)})")
+        maps = dataset.arrays("map").astype(np.int64)
+        if len(np.unique(maps)) >= 2:
+            keys = np.array([f"map{m}" for m in maps])
+        else:
+            self.split_by = "run"
+            lacking = [f for f in RUN_FIELDS if f not in dataset.fields]
+            if lacking:
+                raise ValueError(f"dataset {self.root}: one map and no fields {lacking} to split runs by")
+            parts = np.stack([dataset.arrays(f).astype(np.int64) for f in RUN_FIELDS], 1)
+            keys = np.array(["-".join(map(str, row)) for row in parts])
+        groups = sorted({str(k) for k in keys})  # plain str: they go into checkpoints' meta
+        self.train_groups, self.val_groups = split_tasks(groups, self.val_fraction, self.seed)
+        in_val = np.isin(keys, self.val_groups)
+        tensors = {
+            f: torch.from_numpy(np.ascontiguousarray(dataset.arrays(f))).to(dtype)
+            for f, dtype in STONES_FIELDS.items()
+        }
+        self.train_set = TensorRows({f: t[torch.from_numpy(~in_val)] for f, t in tensors.items()})
+        self.val_set = TensorRows({f: t[torch.from_numpy(in_val)] for f, t in tensors.items()})
+        self.meta = dict(dataset.shards[0]["meta"])
+        log.info(
+            "stones data %s: split by %s, %d train / %d val samples (%d / %d groups)",
+            self.root,
+            self.split_by,
+            len(self.train_set),
+            len(self.val_set),
+            len(self.train_groups),
+            len(self.val_groups),
+        )
+
+    @property
+    def n_stones(self) -> int:
+        """N, the stones per sample."""
+        assert self.train_set is not None, "call setup() first"
+        return int(self.train_set.tensors["stones"].shape[1])
+
+    def target_range(self) -> tuple[list[float], list[float]]:
+        """The per-coordinate min and max (x, y, z, m, base frame) of the training split's targets."""
+        assert self.train_set is not None, "call setup() first"
+        target = self.train_set.tensors["target"].reshape(-1, 3)
+        return target.min(0).values.tolist(), target.max(0).values.tolist()
+
+    def train_dataloader(self) -> DataLoader:
+        assert self.train_set is not None, "call setup() first"
+        if self._train_batches is None:  # one generator for the whole fit: every epoch new orders
+            self._train_batches = StoneBatches(
+                self.train_set,
+                batch_size=self.batch_size,
+                seed=self.seed,
+                shuffle_rows=True,
+                shuffle_stones=self.shuffle_stones,
+                fixed=False,
+            )
+        return DataLoader(self._train_batches, batch_size=None)
+
+    def val_dataloader(self) -> DataLoader:
+        assert self.val_set is not None, "call setup() first"
+        batches = StoneBatches(
+            self.val_set,
+            batch_size=self.batch_size,
+            seed=self.seed + 1,
+            shuffle_rows=False,
+            shuffle_stones=self.shuffle_stones,
+            fixed=True,
+        )
+        return DataLoader(batches, batch_size=None)
