@@ -54,8 +54,13 @@ def build_locomotion(cfg: DictConfig, problem_overrides: dict | None = None) -> 
     )
 
 
-def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Generator) -> tuple[dict, dict]:
+def plan_stones_task(
+    task: Any, comp: LocomotionComponents, rng: np.random.Generator, *, keep: dict | None = None
+) -> tuple[dict, dict]:
     """Search one map; return (a table row, the plan dict in the stepping-stone format, or {} when none).
+
+    ``keep``, where given, receives the search's ``SearchResult`` under ``"result"`` (None for an
+    unreachable map): e.g. the execution of a plan that did not reach the goal.
 
     The row's ``success`` needs the search's verdict (``found``), the independent check of every rule of
     the plan format (``valid``; ``violations`` holds the first broken rules) and, where the checker
@@ -87,8 +92,12 @@ def plan_stones_task(task: Any, comp: LocomotionComponents, rng: np.random.Gener
             "total_time_s": before,
         }
         log.info("map seed %s is unreachable: %s", task.terrain.seed, why)
+        if keep is not None:
+            keep["result"] = None
         return row, {}
     result = search_widening(task, comp, rng)
+    if keep is not None:
+        keep["result"] = result
     row: dict[str, Any] = {
         "seed": task.terrain.seed,
         **search_columns(result),

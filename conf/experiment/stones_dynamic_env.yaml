@@ -1,0 +1,19 @@
+# @package _global_
+# Paper sec. 4.1.2, dynamic environments: two stones of MCTS's plan removed before every jump while the diffusion
+# policy walks to a diagonal goal; 5 unseen maps x 10 trials (the paper: 50 trials, 22 % success).
+#   python -m contactplan +experiment=stones_dynamic_env [job.dynamic_maps=5 job.dynamic_trials=10]
+defaults:
+  - /simulator: pybullet
+  - /checker: physics
+  - override /job: stones_policy
+  - override /problem: stepping_stones
+  - override /robot: solo12
+  - override /method: stones_mcts
+  - _self_
+name: stones_dynamic_env
+problem:
+  n_removed: 12
+  alpha_xy: 0.0
+  alpha_h: 0.0
+job:
+  experiment: dynamic_env

@@ -1,0 +1,22 @@
+# @package _global_
+# Paper sec. 4.1.1, Fig. 3: MLP, Pointer-Net and diffusion trained on the multimod demonstrations, 20 seeded
+# runs each from the start to the diagonal goal; which of the two demonstrated plans each run follows, the
+# projection error, the base paths (multimod_paths.png) and the plan files.
+#   python -m contactplan +experiment=stones_multimod [job.runs=20]
+defaults:
+  - /simulator: pybullet
+  - /checker: physics
+  - override /job: stones_policy
+  - override /problem: stepping_stones
+  - override /robot: solo12
+  - override /method: stones_mcts
+  - _self_
+name: stones_multimod
+problem:
+  n_removed: 0
+job:
+  experiment: multimod
+  policies:
+    MLP: checkpoints/stones_mlp_multimod.pt
+    Pointer-Net: checkpoints/stones_pointer_net_multimod.pt
+    Diffusion: checkpoints/stones_unet1d_multimod.pt

@@ -1,0 +1,19 @@
+# @package _global_
+# Paper sec. 4.1.2: the time of one policy call (batch 1, one torch thread; p50 / p95, eager and TorchScript)
+# for 15, 5 and 2 DDIM steps, and the success at each step count on 10 unseen goals that MCTS solves.
+#   python -m contactplan +experiment=stones_policy_latency [job.sampling_steps=[15,5,2]]
+defaults:
+  - /simulator: pybullet
+  - /checker: physics
+  - override /job: stones_policy
+  - override /problem: stepping_stones
+  - override /robot: solo12
+  - override /method: stones_mcts
+  - _self_
+name: stones_policy_latency
+problem:
+  n_removed: 12
+  alpha_xy: 0.0
+  alpha_h: 0.0
+job:
+  experiment: policy_latency

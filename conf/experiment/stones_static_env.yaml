@@ -1,0 +1,20 @@
+# @package _global_
+# Paper sec. 4.1.2, static environments: the diffusion policy trained on multigoal, on goals of 20 unseen maps
+# (12 stones removed, alpha = 0) that MCTS solves; replays of training goals (the share of new plans); one
+# corner goal replayed 20 times (successes, distinct plans); the projection error.
+#   python -m contactplan +experiment=stones_static_env [job.n_maps=20]
+defaults:
+  - /simulator: pybullet
+  - /checker: physics
+  - override /job: stones_policy
+  - override /problem: stepping_stones
+  - override /robot: solo12
+  - override /method: stones_mcts
+  - _self_
+name: stones_static_env
+problem:
+  n_removed: 12
+  alpha_xy: 0.0
+  alpha_h: 0.0
+job:
+  experiment: static_env
