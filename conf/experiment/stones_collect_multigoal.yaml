@@ -1,7 +1,7 @@
 # @package _global_
 # The multigoal demonstrations (paper sec. 4.1.2, SPEC "Learning"): maps with 12 stones removed and alpha = 0,
 # several goals per map, several distinct MCTS plans per goal, each executed with perturbations; a sample
-# before every jump of the executions that reach the goal. This default (40 maps, 6 goals, 3 paths, 3
+# before every jump of the executions that reach the goal. This default (30 maps, 6 goals, 3 paths, 3
 # repeats) collects on a 2-core machine within the hour; the paper's size:
 #   job.n_maps=80 job.n_goals=8 job.n_paths=3 job.n_repeats=5
 #   python -m contactplan +experiment=stones_collect_multigoal [job.dataset_dir=PATH]
@@ -23,8 +23,11 @@ problem:
 job:
   dataset: multigoal
   dataset_dir: outputs/datasets/stones/multigoal
-  n_maps: 40
+  n_maps: 30
   n_goals: 6
 method:
   searcher:
+    # a goal the search has not solved in 15 checks is left out (50, the benchmark's, spent half the
+    # collection's time on goals it then did not solve either)
+    budget: 15
     time_limit_s: 300.0
