@@ -212,7 +212,7 @@ def stones_collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[s
     job = make_config(StonesCollectJobConfig, cfg.job, path="job")
     if cfg.checker.name != "physics":
         raise ConfigError(
-            "checker", f"is {cfg.checker.name!r}: demonstrations are physics executions (physics)"
+            "checker", f"is {cfg.checker.name!r}: demonstrations are executions in physics (checker=physics)"
         )
     comp = build_locomotion(cfg)
     root = Path(job.dataset_dir)
