@@ -94,10 +94,10 @@ class StonesDataModule(pl.LightningDataModule):
 
     The maps (field ``map``) are split by :func:`~contactplan.learning.datamodule.split_tasks` (seeded,
     ``val_fraction`` of them held out whole). A dataset of a single map (multimod) is split by run
-    instead: the (map, goal_id, path, repeat) groups, one perturbed execution each, so that no sample of
-    a validation run is seen in training; ``split_by`` says which was used. Every training batch gets a
-    new random order of its stones (SPEC: the order is shuffled every epoch; an LSTM over the stones
-    depends on it); the validation batches one fixed-seed order each (the same every epoch).
+    instead: the (shard, map, goal_id, path, repeat) groups, one perturbed execution each, so that no
+    sample of a validation run is seen in training; ``split_by`` says which was used. Every training batch
+    gets a new random order of its stones (SPEC: the order is shuffled every epoch; an LSTM over the
+    stones depends on it); the validation batches one fixed-seed order each (the same every epoch).
 
     Args:
         root: the dataset folder.
@@ -151,7 +151,11 @@ class StonesDataModule(pl.LightningDataModule):
             if lacking:
                 raise ValueError(f"dataset {self.root}: one map and no fields {lacking} to split runs by")
             parts = np.stack([dataset.arrays(f).astype(np.int64) for f in RUN_FIELDS], 1)
-            keys = np.array(["-".join(map(str, row)) for row in parts])
+            # the shard too: job collect writes one shard per plan, and each numbers its paths from 0
+            shard = np.repeat([e["name"] for e in dataset.shards], np.diff(dataset.offsets))
+            keys = np.array(
+                [f"{name}-" + "-".join(map(str, row)) for name, row in zip(shard, parts, strict=True)]
+            )
         groups = sorted({str(k) for k in keys})  # plain str: they go into checkpoints' meta
         self.train_groups, self.val_groups = split_tasks(groups, self.val_fraction, self.seed)
         in_val = np.isin(keys, self.val_groups)
