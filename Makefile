@@ -6,7 +6,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.contactplan-installed
 ARGS   ?=
 
-.PHONY: setup run test test-fast bench lint guide
+.PHONY: setup run test test-fast bench lint guide policies
 
 setup: $(STAMP)
 
@@ -41,6 +41,18 @@ guide: $(STAMP)
 	  job.export=checkpoints/cube_policy_value.pt
 	OMP_NUM_THREADS=1 $(BIN)/python -m contactplan +experiment=manip_train_feasibility job.progress=false \
 	  job.export=checkpoints/cube_feasibility.pt
+
+# The locomotion policies that the stones_* policy experiments use (checkpoints/stones_*.pt): the multimod and
+# multigoal demonstrations on the training seed (each resumes where it stopped), then the four trainings.
+POLICY_RUN = OMP_NUM_THREADS=1 $(BIN)/python -m contactplan logger=none job.progress=false
+policies: $(STAMP)
+	$(POLICY_RUN) +experiment=stones_collect_multimod hydra.run.dir=outputs/collect/stones_multimod
+	$(POLICY_RUN) +experiment=stones_collect_multigoal hydra.run.dir=outputs/collect/stones_multigoal
+	$(POLICY_RUN) +experiment=stones_train_mlp job.export=checkpoints/stones_mlp_multimod.pt
+	$(POLICY_RUN) +experiment=stones_train_pointer_net job.export=checkpoints/stones_pointer_net_multimod.pt
+	$(POLICY_RUN) +experiment=stones_train_diffusion job.export=checkpoints/stones_unet1d_multimod.pt
+	$(POLICY_RUN) +experiment=stones_train_diffusion job.dataset_dir=outputs/datasets/stones/multigoal \
+	  job.export=checkpoints/stones_unet1d_multigoal.pt
 
 lint: $(STAMP)
 	$(BIN)/ruff check .
