@@ -4,8 +4,10 @@
 # 52 224 of multigoal), split by map (a one-map dataset such as multimod: by perturbed run); the stones are
 # reshuffled in every batch; MSE of the 8 foot targets; AdamW.
 #   python -m contactplan +experiment=stones_train_mlp [job.dataset_dir=PATH] [job.export=FILE]
-# Sizes: batch 64, 300 epochs with early stopping (patience 40); the MLP is 35 736 parameters, so an epoch
-# of multimod's ~560 training samples is 9 steps: the whole run fits in a few minutes on 2 CPU cores.
+# Sizes: batch 64, at most 300 epochs with early stopping (patience 40). Measured on the multimod dataset of
+# 500 samples (400 train / 100 val, split by run) on 2 shared CPU cores: it stopped after 142 epochs, 15 s
+# wall in all, val/error_mm 58: with the stones reshuffled an MLP cannot use them (it reads them by
+# position) and regresses the stances from the feet and goal alone.
 defaults:
   - override /job: train
   - override /model@job.model: mlp

@@ -4,8 +4,10 @@
 # by perturbed run); the stones are reshuffled in every batch (an LSTM over them depends on the order);
 # cross-entropy of the 8 pointers (teacher forcing), validation accuracies by greedy decoding; AdamW.
 #   python -m contactplan +experiment=stones_train_pointer_net [job.dataset_dir=PATH] [job.export=FILE]
-# Sizes: batch 64, 150 epochs with early stopping (patience 20): 8 pointer steps of two 2-layer LSTMs per
-# batch; on multimod's ~560 training samples an epoch is 9 steps.
+# Sizes: batch 64, at most 400 epochs with early stopping (patience 30). Measured on the multimod dataset of
+# 500 samples (400 train / 100 val) on 2 shared CPU cores: 150 epochs took 80 s (0.53 s an epoch of 7
+# steps) and val/loss was still falling (val/pointer_accuracy 0.47 by greedy decoding), so 400 epochs are
+# about 3.5 minutes.
 defaults:
   - override /job: train
   - override /model@job.model: pointer_net
@@ -14,7 +16,7 @@ job:
   loss: pointer
   dataset_dir: outputs/datasets/stones/multimod
   batch_size: 64
-  max_epochs: 150
-  patience: 20
+  max_epochs: 400
+  patience: 30
   lr: 0.003
   weight_decay: 0.0001

@@ -14,7 +14,12 @@ __all__ = ["measure_latency", "traced_unet"]
 def traced_unet(model: Any, batch: dict[str, torch.Tensor]) -> Any:
     """``torch.jit.trace`` of ``model.unet`` (a diffusion model's convolutions of one step, given the
     step's FiLM parameters) at ``batch``'s size, frozen for inference; it takes the place of ``model.unet``
-    in ``model.sample(..., unet=...)``."""
+    in ``model.sample(..., unet=...)``.
+
+    Args:
+        model: a diffusion policy (``condition``, ``films``, ``unet``), left unchanged.
+        batch: an input of the batch size to trace at.
+    """
     model.eval()
     with torch.no_grad():
         b = batch["stones"].shape[0]
@@ -95,7 +100,9 @@ if __name__ == "__main__":  # python -m contactplan.models.latency [steps] [repe
     for name in ("mlp", "pointer_net", "unet1d"):
         net = MODELS.get(name)().eval()
         one = net.example_batch(1, generator=torch.Generator().manual_seed(0))
-        for tr in (False, True) if hasattr(net, "unet") else (False,):
+        for label, tr in [("eager", False), *([("traced", True)] if hasattr(net, "unet") else [])]:
             r = measure_latency(net, one, steps=n_steps, repeats=n_repeats, traced=tr)
-            label = f"{name}{' traced' if tr else ''}"
-            print(f"{label:>16}: p50 {r['p50_ms']:.2f} ms, p95 {r['p95_ms']:.2f} ms (1 thread, batch 1)")
+            print(
+                f"{name:>12} {label:<12}: p50 {r['p50_ms']:.2f} ms, p95 {r['p95_ms']:.2f} ms "
+                f"({n_steps} steps where it has steps, batch 1, 1 thread)"
+            )
