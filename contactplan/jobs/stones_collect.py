@@ -9,6 +9,7 @@ a cluster) writes into one dataset with no two processes on one file.
 from __future__ import annotations
 
 import logging
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
@@ -274,6 +275,7 @@ def stones_collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[s
             plans, stats = find_paths(comp, terrain, job, seq)
         samples, runs = execute_demonstrations(comp, terrain, plans, job, rng)
         successes = sum(r["success"] for r in runs)
+        failures = Counter(r["reason"] for r in runs if not r["success"])
         row = {
             "status": "unreachable" if stats.get("unreachable") else ("samples" if samples else "no samples"),
             "samples": int(len(samples["jump"])) if samples else 0,
@@ -283,6 +285,7 @@ def stones_collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[s
             "searches": stats.get("searches", 0),
             "checks": stats.get("checks", 0),
             "search_s": stats.get("search_s", 0.0),
+            "failures": ", ".join(f"{n} {why}" for why, n in failures.most_common()),
         }
         if samples:
             n = len(samples["jump"])
