@@ -9,8 +9,8 @@
 # Measured on the multimod dataset of 500 samples (400 train / 100 val, split by run) on 2 shared CPU cores:
 # 2 100 steps in 330 s, val/loss (ε-MSE of the EMA model) 0.017; its DDIM samples (15 steps) of the
 # validation states lie 11.5 mm on average from the nearest available stone and 84 % of the feet project
-# onto the recorded target stone (multimod has two plans: the others mostly take the other one). With lr
-# 3e-4 and 200 epochs: val/loss 0.026, 35 mm.
+# onto the recorded target stone (multimod has two plans, so a sample may rightly follow the other one).
+# With lr 3e-4 and 200 epochs: val/loss 0.026, 35 mm.
 defaults:
   - override /job: train
   - override /model@job.model: unet1d
