@@ -35,6 +35,9 @@ class PointerNet(nn.Module):
     MLP, single LSTM biases) gives exactly 31 521 without an extra layer that the paper does not describe,
     so this is the closest faithful reading (2 028 fewer, 6.4 %).
 
+    The encoder reads the stones in order, so a model trained on shuffled orders (the stones data module's)
+    should be given the stones in a random order too, not sorted (e.g. row by row of the grid).
+
     Inputs (batch dict, positions in m in the base frame): ``stones`` (B, N, 3), any N; ``stone_mask``
     (B, N) bool (True: available; at least one per row); ``state`` (B, 18); ``goal`` (B, 12); optional
     ``target_index`` (B, 8) long (teacher forcing).
