@@ -145,6 +145,7 @@ class UNet1D(nn.Module):
         from diffusers import DDPMScheduler
 
         self.noise_scheduler = DDPMScheduler(**self.scheduler_config())
+        self._ddim: dict[int, tuple[Tensor, Tensor, Tensor]] = {}
 
     # ------------------------------------------------------------------ schedule and normalisation
 
@@ -211,7 +212,10 @@ class UNet1D(nn.Module):
 
     def ddim_coefficients(self, steps: int) -> tuple[Tensor, Tensor, Tensor]:
         """The DDIM (η = 0) schedule of ``steps`` steps from diffusers' DDIMScheduler (same config as the
-        training DDPM): timesteps (S,) long, ᾱ_t (S,) and ᾱ_prev (S,) float32."""
+        training DDPM): timesteps (S,) long, ᾱ_t (S,) and ᾱ_prev (S,) float32 (kept per ``steps``)."""
+        cached = self._ddim.get(steps)
+        if cached is not None:
+            return cached
         from diffusers import DDIMScheduler
 
         sched = DDIMScheduler(**self.scheduler_config())
@@ -220,7 +224,8 @@ class UNet1D(nn.Module):
         acp = sched.alphas_cumprod
         prev = ts - sched.config.num_train_timesteps // steps
         a_prev = torch.where(prev >= 0, acp[prev.clamp(min=0)], sched.final_alpha_cumprod)
-        return ts, acp[ts].float(), a_prev.float()
+        self._ddim[steps] = ts, acp[ts].float(), a_prev.float()
+        return self._ddim[steps]
 
     @torch.no_grad()
     def sample(
