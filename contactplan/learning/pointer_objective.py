@@ -46,7 +46,8 @@ class PointerObjective(pl.LightningModule):
         if stage == "train":
             predicted = logits.detach().argmax(-1)
         else:
-            predicted = self.model.sample(batch)["indices"]
+            # the validation batches' stones are in a fixed random order already: decode in that order
+            predicted = self.model.sample(batch, shuffle=False)["indices"]
         right = (predicted == target).float()
         for i in range(right.shape[1]):
             self.log(f"{stage}/accuracy_{i}", right[:, i].mean(), on_step=False, on_epoch=True, batch_size=n)

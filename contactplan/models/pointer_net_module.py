@@ -36,7 +36,7 @@ class PointerNet(nn.Module):
     so this is the closest faithful reading (2 028 fewer, 6.4 %).
 
     The encoder reads the stones in order, so a model trained on shuffled orders (the stones data module's)
-    should be given the stones in a random order too, not sorted (e.g. row by row of the grid).
+    is given them in a random order by :meth:`sample` too (``shuffle``).
 
     Inputs (batch dict, positions in m in the base frame): ``stones`` (B, N, 3), any N; ``stone_mask``
     (B, N) bool (True: available; at least one per row); ``state`` (B, 18); ``goal`` (B, 12); optional
@@ -107,12 +107,30 @@ class PointerNet(nn.Module):
 
     @torch.no_grad()
     def sample(
-        self, batch: dict[str, Tensor], *, generator: torch.Generator | None = None, steps: int | None = None
+        self,
+        batch: dict[str, Tensor],
+        *,
+        generator: torch.Generator | None = None,
+        steps: int | None = None,
+        shuffle: bool = True,
     ) -> dict[str, Tensor]:
         """Greedy decoding (``target_index`` is not read): ``indices`` (B, 8) long into ``stones`` and
-        ``targets`` (B, 8, 3), their positions (m, base frame). Deterministic: generator and steps unused."""
-        _, idx = self._decode({k: v for k, v in batch.items() if k != "target_index"}, None)
-        targets = torch.gather(batch["stones"], 1, idx.unsqueeze(-1).expand(-1, -1, 3))
+        ``targets`` (B, 8, 3), their positions (m, base frame).
+
+        ``shuffle``: decode on the stones in a random order (drawn from ``generator``; the indices come
+        back in the batch's order), the kind of order the training batches have: the encoder reads the
+        stones in order, and a caller's order (e.g. row by row of the map) is not one it was trained on.
+        Deterministic given ``generator`` (``steps`` is not used)."""
+        stones = batch["stones"]
+        inputs = {k: v for k, v in batch.items() if k != "target_index"}
+        perm = None
+        if shuffle:
+            perm = torch.randperm(stones.shape[1], generator=generator).to(stones.device)
+            inputs["stones"], inputs["stone_mask"] = stones[:, perm], batch["stone_mask"][:, perm]
+        _, idx = self._decode(inputs, None)
+        if perm is not None:
+            idx = perm[idx]
+        targets = torch.gather(stones, 1, idx.unsqueeze(-1).expand(-1, -1, 3))
         return {"targets": targets, "indices": idx}
 
     def output_shapes(self, batch_size: int, n_stones: int = 81) -> dict[str, tuple[int, ...]]:

@@ -182,3 +182,18 @@ def test_ddim_reproduces_a_two_mode_distribution():
     assert 0.35 <= share <= 0.65, share
     assert one_mode >= 0.95, one_mode
     assert float(error.median()) < 0.1 * a, error
+
+
+def test_the_pointer_net_samples_on_a_random_order_of_the_stones_and_maps_the_indices_back():
+    from contactplan.learning.stones_datamodule import permute_stones
+
+    model = _model("pointer_net")
+    batch = {k: v for k, v in _batch(model, b=5).items() if k != "target_index"}
+    got = model.sample(batch, generator=torch.Generator().manual_seed(7))
+    perm = torch.randperm(81, generator=torch.Generator().manual_seed(7))
+    by_hand = model.sample(permute_stones(batch, perm), shuffle=False)
+    assert torch.equal(got["indices"], perm[by_hand["indices"]])
+    assert torch.equal(got["targets"], by_hand["targets"])
+    assert not torch.equal(
+        got["indices"], model.sample(batch, generator=torch.Generator().manual_seed(8))["indices"]
+    )
