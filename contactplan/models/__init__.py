@@ -37,7 +37,3 @@ def summary(model: Any, batch: Any = None, *, depth: int = 3) -> str:
     )
     return str(stats)
 
-
-# The locomotion policies register here (their config modules import no torch); contactplan.plugins lists
-# the cube models' modules itself.
-from contactplan.models import mlp, pointer_net, unet1d  # noqa: E402, F401
