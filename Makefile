@@ -50,9 +50,10 @@ policies: $(STAMP)
 	$(POLICY_RUN) +experiment=stones_collect_multigoal hydra.run.dir=outputs/collect/stones_multigoal
 	$(POLICY_RUN) +experiment=stones_train_mlp job.export=checkpoints/stones_mlp_multimod.pt
 	$(POLICY_RUN) +experiment=stones_train_pointer_net job.export=checkpoints/stones_pointer_net_multimod.pt
-	$(POLICY_RUN) +experiment=stones_train_diffusion job.export=checkpoints/stones_unet1d_multimod.pt
+	$(POLICY_RUN) +experiment=stones_train_diffusion job.export=checkpoints/stones_unet1d_multimod.pt \
+	  job.export_dtype=float16
 	$(POLICY_RUN) +experiment=stones_train_diffusion job.dataset_dir=outputs/datasets/stones/multigoal \
-	  job.export=checkpoints/stones_unet1d_multigoal.pt
+	  job.export=checkpoints/stones_unet1d_multigoal.pt job.export_dtype=float16
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

@@ -88,6 +88,9 @@ class TrainJobConfig:
     # also write the best model here (e.g. checkpoints/cube_policy_value.pt, the one the shipped methods
     # use); relative to the working directory; null: only <run_dir>/checkpoints/<model>.pt
     export: str | None = None
+    # the float dtype of the exported tensors: float16 halves the file (the shipped unet1d: 5 MB), and the
+    # model loads them back into float32
+    export_dtype: str = "float32"
     num_workers: int = 0
     progress: bool = True
     objective: str | None = None  # the metric a sweep optimises (returned by the run)
@@ -116,6 +119,7 @@ class TrainJobConfig:
         if self.subset is not None:
             one_of(self, "subset", SUBSETS)
         one_of(self, "policy_target", POLICY_FIELDS)
+        one_of(self, "export_dtype", ("float32", "float16", "bfloat16"))
         require(
             0.0 < self.val_fraction < 1.0, "val_fraction", f"must be in (0, 1), got {self.val_fraction!r}"
         )
@@ -285,6 +289,7 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
     ``train/steps``, ``train/samples``, ``val/samples``, ``train/time_s``, ``model/parameters``.
     """
     import lightning.pytorch as pl
+    import torch
 
     from contactplan.learning.checkpoint import model_config_of, save_checkpoint
     from contactplan.learning.datamodule import CubeSearchDataModule
@@ -372,7 +377,8 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
             model_name=model_name,
             model_config=model_config_of(model),
             model=model,
-            meta={**meta, "run_dir": str(run_dir)},
+            meta={**meta, "run_dir": str(run_dir), "export_dtype": job.export_dtype},
+            dtype=getattr(torch, job.export_dtype),
         )
         log.info("train: exported the best model to %s", exported)
     log.info(
@@ -405,6 +411,7 @@ def _train_stones(
     dataset; the same outputs and metrics (``val/...`` of the loss's objective)."""
     import dataclasses
 
+    import torch
     from omegaconf import OmegaConf
 
     from contactplan.learning.checkpoint import model_config_of, save_checkpoint
@@ -510,7 +517,8 @@ def _train_stones(
             model_name=model_name,
             model_config=model_config_of(model),
             model=exported,
-            meta={**meta, "run_dir": str(run_dir)},
+            meta={**meta, "run_dir": str(run_dir), "export_dtype": job.export_dtype},
+            dtype=getattr(torch, job.export_dtype),
         )
         log.info("train: exported the best model to %s", path)
     log.info(
