@@ -27,7 +27,7 @@ class PolicySearchConfig:
     """
 
     name: str = "policy"
-    checkpoint: str = "checkpoints/stones_unet1d.pt"
+    checkpoint: str = "checkpoints/stones_unet1d_multigoal.pt"
     sampling_steps: int | None = None
     max_calls: int = 12
 
