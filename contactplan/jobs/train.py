@@ -277,6 +277,69 @@ def _fit(
     return train_metrics, val_metrics, (epochs, steps, best_epoch, time_s)
 
 
+def _write_model(
+    job: TrainJobConfig,
+    run_dir: Path,
+    *,
+    model_name: str,
+    config: dict[str, Any],
+    model: Any,
+    meta: dict[str, Any],
+    metrics: dict[str, float],
+    counts: tuple[int, int, int, int, int, int],
+    time_s: float,
+) -> dict[str, float]:
+    """The end of a training run: the model's checkpoint in the run (and at ``job.export``, in
+    ``job.export_dtype``), ``curves.png``, the summary log line, and the run's metrics.
+
+    Args:
+        counts: epochs, steps, best epoch, train rows, validation rows, trainable parameters.
+    """
+    import torch
+
+    from contactplan.learning.checkpoint import save_checkpoint
+
+    epochs, steps, best_epoch, n_train, n_val, n_params = counts
+    ckpt = save_checkpoint(
+        run_dir / "checkpoints" / f"{model_name}.pt",
+        model_name=model_name,
+        model_config=config,
+        model=model,
+        meta=meta,
+    )
+    figure = plot_curves(run_dir / "lightning" / "metrics.csv", run_dir / "curves.png", best_epoch=best_epoch)
+    if job.export:
+        path = save_checkpoint(
+            job.export,
+            model_name=model_name,
+            model_config=config,
+            model=model,
+            meta={**meta, "run_dir": str(run_dir), "export_dtype": job.export_dtype},
+            dtype=getattr(torch, job.export_dtype),
+        )
+        log.info("train: exported the best model to %s", path)
+    log.info(
+        "train: %d epochs, %d steps in %.1f s; best epoch %d, val/loss %.4f; %s%s",
+        epochs,
+        steps,
+        time_s,
+        best_epoch,
+        metrics.get("val/loss", float("nan")),
+        ckpt,
+        f", {figure}" if figure else "",
+    )
+    return {
+        **metrics,
+        "train/epochs": float(epochs),
+        "train/steps": float(steps),
+        "train/best_epoch": float(best_epoch),
+        "train/samples": float(n_train),
+        "val/samples": float(n_val),
+        "train/time_s": time_s,
+        "model/parameters": float(n_params),
+    }
+
+
 @JOBS.register("train", config=TrainJobConfig)
 def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """Train ``job.model`` with the objective ``job.loss`` on ``job.dataset_dir``.
@@ -289,9 +352,8 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
     ``train/steps``, ``train/samples``, ``val/samples``, ``train/time_s``, ``model/parameters``.
     """
     import lightning.pytorch as pl
-    import torch
 
-    from contactplan.learning.checkpoint import model_config_of, save_checkpoint
+    from contactplan.learning.checkpoint import model_config_of
     from contactplan.learning.datamodule import CubeSearchDataModule
     from contactplan.learning.feasibility_objective import FeasibilityObjective
     from contactplan.learning.policy_value_objective import PolicyValueObjective
@@ -363,45 +425,17 @@ def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float
     }
     if job.loss == "feasibility":
         meta["pos_weight"] = data.pos_weight()
-    ckpt = save_checkpoint(
-        run_dir / "checkpoints" / f"{model_name}.pt",
+    return _write_model(
+        job,
+        run_dir,
         model_name=model_name,
-        model_config=model_config_of(model),
+        config=model_config_of(model),
         model=model,
         meta=meta,
+        metrics={**train_metrics, **val_metrics},
+        counts=(epochs, steps, best_epoch, len(data.train_set), len(data.val_set), n_params),
+        time_s=time_s,
     )
-    figure = plot_curves(run_dir / "lightning" / "metrics.csv", run_dir / "curves.png", best_epoch=best_epoch)
-    if job.export:
-        exported = save_checkpoint(
-            job.export,
-            model_name=model_name,
-            model_config=model_config_of(model),
-            model=model,
-            meta={**meta, "run_dir": str(run_dir), "export_dtype": job.export_dtype},
-            dtype=getattr(torch, job.export_dtype),
-        )
-        log.info("train: exported the best model to %s", exported)
-    log.info(
-        "train: %d epochs, %d steps in %.1f s; best epoch %d, val/loss %.4f; %s%s",
-        epochs,
-        steps,
-        time_s,
-        best_epoch,
-        val_metrics.get("val/loss", float("nan")),
-        ckpt,
-        f", {figure}" if figure else "",
-    )
-    return {
-        **train_metrics,
-        **val_metrics,
-        "train/epochs": float(epochs),
-        "train/steps": float(steps),
-        "train/best_epoch": float(best_epoch),
-        "train/samples": float(len(data.train_set)),
-        "val/samples": float(len(data.val_set)),
-        "train/time_s": time_s,
-        "model/parameters": float(n_params),
-    }
 
 
 def _train_stones(
@@ -411,10 +445,9 @@ def _train_stones(
     dataset; the same outputs and metrics (``val/...`` of the loss's objective)."""
     import dataclasses
 
-    import torch
     from omegaconf import OmegaConf
 
-    from contactplan.learning.checkpoint import model_config_of, save_checkpoint
+    from contactplan.learning.checkpoint import model_config_of
     from contactplan.learning.stones_datamodule import StonesDataModule
 
     data = StonesDataModule(
@@ -503,42 +536,14 @@ def _train_stones(
         "best_epoch": best_epoch,
         "metrics": {**train_metrics, **val_metrics},
     }
-    ckpt = save_checkpoint(
-        run_dir / "checkpoints" / f"{model_name}.pt",
+    return _write_model(
+        job,
+        run_dir,
         model_name=model_name,
-        model_config=model_config_of(model),
+        config=model_config_of(model),
         model=exported,
         meta=meta,
+        metrics={**train_metrics, **val_metrics},
+        counts=(epochs, steps, best_epoch, len(data.train_set), len(data.val_set), n_params),
+        time_s=time_s,
     )
-    figure = plot_curves(run_dir / "lightning" / "metrics.csv", run_dir / "curves.png", best_epoch=best_epoch)
-    if job.export:
-        path = save_checkpoint(
-            job.export,
-            model_name=model_name,
-            model_config=model_config_of(model),
-            model=exported,
-            meta={**meta, "run_dir": str(run_dir), "export_dtype": job.export_dtype},
-            dtype=getattr(torch, job.export_dtype),
-        )
-        log.info("train: exported the best model to %s", path)
-    log.info(
-        "train: %d epochs, %d steps in %.1f s; best epoch %d, val/loss %.4f; %s%s",
-        epochs,
-        steps,
-        time_s,
-        best_epoch,
-        val_metrics.get("val/loss", float("nan")),
-        ckpt,
-        f", {figure}" if figure else "",
-    )
-    return {
-        **train_metrics,
-        **val_metrics,
-        "train/epochs": float(epochs),
-        "train/steps": float(steps),
-        "train/best_epoch": float(best_epoch),
-        "train/samples": float(len(data.train_set)),
-        "val/samples": float(len(data.val_set)),
-        "train/time_s": time_s,
-        "model/parameters": float(n_params),
-    }
