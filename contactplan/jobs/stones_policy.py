@@ -59,6 +59,9 @@ class StonesPolicyJobConfig:
     policies: dict[str, str | None] = field(default_factory=lambda: dict(DEFAULT_POLICIES))
     sampling_steps: list[int] = field(default_factory=lambda: [15, 5, 2])
     max_calls: int = 12  # policy calls per run at most
+    # samples per policy call, the kinematically valid one with the least projection error kept
+    # (searcher=policy's candidates; 1: the paper's planner)
+    candidates: int = 1
     runs: int = 20
     multimod_goal: list[int] = field(default_factory=lambda: [2, 2])
     multimod_plans: list[list[list[int]]] = field(default_factory=lambda: [list(p) for p in MULTIMOD_PLANS])
@@ -86,7 +89,7 @@ class StonesPolicyJobConfig:
             )
         ok = len(self.sampling_steps) >= 1 and all(isinstance(k, int) and k >= 1 for k in self.sampling_steps)
         require(ok, "sampling_steps", f"must be integers >= 1, got {list(self.sampling_steps)!r}")
-        counts(self, "max_calls", "runs", "n_maps", "n_goals", "goal_attempts", "dynamic_maps")
+        counts(self, "max_calls", "candidates", "runs", "n_maps", "n_goals", "goal_attempts", "dynamic_maps")
         counts(self, "dynamic_trials", "latency_repeats", "latency_goals")
         at_least(self, 0, "train_replays", "removed_per_jump")
 
@@ -95,7 +98,9 @@ def _policy_comp(comp: LocomotionComponents, label: str, checkpoint: str, steps:
     from contactplan.searchers.policy import PolicySearch
 
     try:
-        searcher = PolicySearch(checkpoint=checkpoint, sampling_steps=steps, max_calls=job.max_calls)
+        searcher = PolicySearch(
+            checkpoint=checkpoint, sampling_steps=steps, max_calls=job.max_calls, candidates=job.candidates
+        )
     except (ValueError, OSError) as err:
         raise ConfigError(f"job.policies.{label}", str(err)) from err
     return dataclasses.replace(
@@ -425,6 +430,8 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
                     generator=torch.Generator().manual_seed(int(rng.integers(2**62))),
                     steps=None,
                     max_calls=job.max_calls,
+                    candidates=job.candidates,
+                    valid_jump=comp.problem.task(terrain).valid_jump,  # on the stones left
                 )
                 remover = StoneRemover(planner, terrain, stones, job.removed_per_jump, rng)
                 with torch.inference_mode():

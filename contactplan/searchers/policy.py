@@ -24,12 +24,16 @@ class PolicySearchConfig:
     a relative path is taken from the working directory, else from the repository root).
     ``sampling_steps``: DDIM steps of a diffusion model (None: the model's own, 15).
     ``max_calls``: policy calls (jumps planned) at most; a plan not at the goal after them fails.
+    ``candidates``: samples drawn per call (one batched call); the planner keeps the one whose two jumps
+    obey the search's kinematic rules (``task.valid_jump``) with the smallest projection error, the
+    smallest error where none does. 1: the paper's planner (one sample, projected).
     """
 
     name: str = "policy"
     checkpoint: str = "checkpoints/stones_unet1d_multigoal.pt"
     sampling_steps: int | None = None
     max_calls: int = 12
+    candidates: int = 1
 
     def __post_init__(self) -> None:
         require(bool(self.checkpoint), "checkpoint", "is empty: give a trained model's checkpoint file")
@@ -37,6 +41,7 @@ class PolicySearchConfig:
         ok = steps is None or (isinstance(steps, int) and steps >= 1)
         require(ok, "sampling_steps", f"must be an integer >= 1 or null, got {steps!r}")
         require(isinstance(self.max_calls, int) and self.max_calls >= 1, "max_calls", "must be >= 1")
+        require(isinstance(self.candidates, int) and self.candidates >= 1, "candidates", "must be >= 1")
 
 
 class PolicyPlanner:
@@ -51,17 +56,30 @@ class PolicyPlanner:
         model: a locomotion model with ``sample(batch, generator=..., steps=...)``.
         terrain: the map; robot: Solo12; generator: the torch generator of the model's noise.
         steps: DDIM steps (None: the model's); max_calls: policy calls at most.
+        candidates: samples per call, in one batch; valid_jump: ``valid_jump(stance, next)`` of the task
+            (the search's kinematic rules), by which the planner picks among the candidates.
 
     Attributes:
         calls: one dict per call: ``stance`` (its index), ``latency_ms`` (the model's sample call),
-            ``projection_m`` (8,) distances of the predictions to their stones, ``stances`` (the two).
+            ``projection_m`` (8,) distances of the chosen predictions to their stones, ``stances`` (the
+            two), ``valid`` (whether a candidate obeyed the kinematic rules; None with one candidate).
     """
 
     def __init__(
-        self, model: Any, terrain: Any, robot: Any, *, generator: Any, steps: int | None, max_calls: int
+        self,
+        model: Any,
+        terrain: Any,
+        robot: Any,
+        *,
+        generator: Any,
+        steps: int | None,
+        max_calls: int,
+        candidates: int = 1,
+        valid_jump: Any = None,
     ) -> None:
         self.model, self.terrain, self.robot = model, terrain, robot
         self.generator, self.steps, self.max_calls = generator, steps, max_calls
+        self.candidates, self.valid_jump = candidates, valid_jump
         self.calls: list[dict[str, Any]] = []
 
     def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
@@ -75,20 +93,40 @@ class PolicyPlanner:
         if len(self.calls) >= self.max_calls:
             return None  # the plan ends where it is (not at the goal: a failure)
         sample = encode_sample(terrain, q, v, self.robot.foot_positions(q), terrain.goal)
-        batch = {key: torch.from_numpy(np.asarray(value))[None] for key, value in sample.items()}
+        k = self.candidates
+        batch = {
+            key: torch.from_numpy(np.repeat(np.asarray(v)[None], k, axis=0)) for key, v in sample.items()
+        }
         t0 = time.perf_counter()
         out = self.model.sample(batch, generator=self.generator, steps=self.steps)
         latency = 1e3 * (time.perf_counter() - t0)
-        targets = out["targets"][0].double().numpy()
-        world = to_world(q, targets)
+        world = to_world(q, out["targets"].double().numpy().reshape(-1, 3)).reshape(k, 8, 3)
         if "indices" in out:
-            ids = out["indices"][0].numpy().astype(int)
-            errors = np.linalg.norm(world - terrain.stones[ids], axis=1)
+            ids = out["indices"].numpy().astype(int)
+            errors = np.linalg.norm(world - terrain.stones[ids], axis=-1)
         else:
-            ids, errors = project_to_stones(terrain, world)
-        first, second = tuple(int(i) for i in ids[:4]), tuple(int(i) for i in ids[4:])
+            flat_ids, flat_err = project_to_stones(terrain, world.reshape(-1, 3))
+            ids, errors = flat_ids.reshape(k, 8), flat_err.reshape(k, 8)
+        order = np.argsort(errors.sum(axis=1), kind="stable")
+        best, valid = int(order[0]), None
+        if self.valid_jump is not None and k > 1:
+            now = tuple(jumps[stance])
+            ok = [
+                i
+                for i in order
+                if self.valid_jump(now, ids[i, :4]) and self.valid_jump(ids[i, :4], ids[i, 4:])
+            ]
+            valid = bool(ok)
+            best = int(ok[0]) if ok else best
+        first, second = tuple(int(i) for i in ids[best, :4]), tuple(int(i) for i in ids[best, 4:])
         self.calls.append(
-            {"stance": stance, "latency_ms": latency, "projection_m": errors, "stances": [first, second]}
+            {
+                "stance": stance,
+                "latency_ms": latency,
+                "projection_m": errors[best],
+                "stances": [first, second],
+                "valid": valid,
+            }
         )
         return [first] if first == tuple(terrain.goal) else [first, second]
 
@@ -142,6 +180,8 @@ class PolicySearch:
             generator=generator,
             steps=self.cfg.sampling_steps,
             max_calls=self.cfg.max_calls,
+            candidates=self.cfg.candidates,
+            valid_jump=getattr(problem, "valid_jump", None),
         )
         t0 = time.perf_counter()
         with torch.inference_mode():

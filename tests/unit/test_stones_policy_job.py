@@ -40,3 +40,61 @@ def test_the_remover_takes_stones_of_the_plan_never_under_the_feet_and_masks_the
     # on the goal nothing more is removed
     remover(2, np.zeros(19), np.zeros(18), [start, here, terrain.goal])
     assert len(remover.removed) == 2
+
+
+def test_jumps_follow_the_search_rules_on_the_stones_left():
+    from contactplan.problems.stepping_stones.problem import SteppingStonesProblem
+
+    terrain = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
+    task = SteppingStonesProblem(n_removed=0).task(terrain)
+    start = terrain.start
+    ahead = tuple(i + 9 for i in start)  # one row forward
+    assert task.valid_jump(start, start) and task.valid_jump(start, ahead)
+    assert not task.valid_jump(start, (ahead[0], ahead[0], ahead[2], ahead[3]))  # two feet on one stone
+    assert not task.valid_jump(start, (ahead[1], ahead[0], ahead[2], ahead[3]))  # legs crossed
+    assert not task.valid_jump(start, tuple(i + 27 for i in start))  # three rows: beyond the ellipses
+    terrain.removed = np.array([ahead[0]])
+    assert not task.valid_jump(start, ahead)  # a stone removed since
+
+
+def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
+    import torch
+
+    from contactplan.problems.stepping_stones.problem import SteppingStonesProblem
+    from contactplan.searchers.policy import PolicyPlanner
+
+    terrain = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
+    task = SteppingStonesProblem(n_removed=0).task(terrain)
+    start = terrain.start
+    ahead = tuple(i + 9 for i in start)
+    crossed = (ahead[1], ahead[0], ahead[2], ahead[3])
+
+    class TwoCandidates:  # row 0: crossed legs (exactly on the stones), row 1: valid with 5 mm of error
+        def sample(self, batch, *, generator=None, steps=None):
+            stones = batch["stones"][0]
+            rows = [[*crossed, *crossed], [*ahead, *ahead]][: len(batch["stones"])]
+            targets = torch.stack([stones[list(r)] for r in rows])
+            targets[1:] += 0.005
+            return {"targets": targets}
+
+    class Robot:
+        def foot_positions(self, q):
+            return terrain.stones[list(start)]
+
+    q = np.zeros(19)
+    q[2], q[6] = 0.3, 1.0
+    for candidates, expected in ((2, ahead), (1, crossed)):
+        planner = PolicyPlanner(
+            TwoCandidates(),
+            terrain,
+            Robot(),
+            generator=None,
+            steps=None,
+            max_calls=3,
+            candidates=candidates,
+            valid_jump=task.valid_jump,
+        )
+        out = planner(0, q, np.zeros(18), [start])
+        assert out == [expected, expected]
+        # one candidate: the paper's planner takes it as projected, with no test of the rules
+        assert planner.calls[0]["valid"] is (None if candidates == 1 else True)

@@ -372,6 +372,27 @@ class SteppingStonesTask:
         self.timing["pruning_s"] = self.timing.get("pruning_s", 0.0) + time.perf_counter() - t0
         return result  # type: ignore[return-value]
 
+    def valid_jump(self, stance: Sequence[int], nxt: Sequence[int]) -> bool:
+        """Whether the jump from ``stance`` to ``nxt`` obeys the expansion's kinematic rules (see
+        :meth:`successors`: each foot in its ellipse, the centre move, four available and different stones,
+        legs not crossing, the stance's shape), on the stones available now (a map whose stones are removed
+        while the robot moves); staying in place is valid."""
+        a, b = [int(i) for i in stance], [int(i) for i in nxt]
+        if a == b:
+            return True
+        xy = self._xyz[:, :2]
+        if len(set(b)) != 4 or not self.terrain.available[b].all():
+            return False
+        if (((xy[b] - xy[a]) / self._foot_axes) ** 2).sum(axis=1).max() > 1.0 + _ELLIPSE_SLACK:
+            return False
+        move = (xy[b].mean(axis=0) - xy[a].mean(axis=0)) / self._centre_axes
+        if (move**2).sum() > 1.0 + _ELLIPSE_SLACK or bool(legs_cross(xy[b])):
+            return False
+        if self.stance_tolerance is not None:
+            off = xy[b] - xy[b].mean(axis=0) - self._nominal_offsets
+            return bool(np.all(np.linalg.norm(off, axis=-1) <= self.stance_tolerance))
+        return True
+
     def _kinematic_successors(self, stance: Stance) -> np.ndarray:
         """(M, 4) every next stance that the pruning rules allow (before ranking), timed as pruning."""
         t0 = time.perf_counter()
