@@ -386,7 +386,7 @@ class SteppingStonesTask:
         if (((xy[b] - xy[a]) / self._foot_axes) ** 2).sum(axis=1).max() > 1.0 + _ELLIPSE_SLACK:
             return False
         move = (xy[b].mean(axis=0) - xy[a].mean(axis=0)) / self._centre_axes
-        if (move**2).sum() > 1.0 + _ELLIPSE_SLACK or bool(legs_cross(xy[b])):
+        if (move**2).sum() > 1.0 + _ELLIPSE_SLACK or bool(legs_cross(xy[b][None])[0]):
             return False
         if self.stance_tolerance is not None:
             off = xy[b] - xy[b].mean(axis=0) - self._nominal_offsets
