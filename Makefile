@@ -53,7 +53,7 @@ policies: $(STAMP)
 	$(POLICY_RUN) +experiment=stones_train_diffusion job.export=checkpoints/stones_unet1d_multimod.pt \
 	  job.export_dtype=float16
 	$(POLICY_RUN) +experiment=stones_train_diffusion job.dataset_dir=outputs/datasets/stones/multigoal \
-	  job.batch_size=128 job.max_epochs=180 \
+	  job.batch_size=128 job.max_epochs=300 \
 	  job.export=checkpoints/stones_unet1d_multigoal.pt job.export_dtype=float16
 
 lint: $(STAMP)
