@@ -212,8 +212,8 @@ class JumpMPCExecutor:
                 period, before the jump that ends it) as ``on_stance(s, q, v, jumps)`` with the simulator
                 state (pinocchio conventions) and the plan so far; it returns None (the plan goes on, or
                 ends at its last stance) or the stances that replace ``jumps[s + 1:]`` (a policy that plans
-                the next jumps as the robot moves; an empty list ends the plan at stance s). The references of the gait, the MPC and
-                the whole-body controller follow the new plan from that step on.
+                the next jumps as the robot moves; an empty list ends the plan at stance s). The references
+                of the gait, the MPC and the whole-body controller follow the new plan from that step on.
             perturbation: offsets of the initial base state and of the contact points on their stones (see
                 :class:`Perturbation`); None: none.
             goal: the stones of the success test (None: the plan's last stance, as ``on_stance`` leaves it).
@@ -236,7 +236,7 @@ class JumpMPCExecutor:
         footholds = _footholds(terrain, jumps, offsets)  # (S, 4, 3) contact points on stone tops
         fixed_goal = None if goal is None else tuple(int(i) for i in goal)
         goal = fixed_goal or jumps[-1]
-        q, v = self._initial_state(footholds[0])
+        q, v = self.initial_state(footholds[0])
         if perturbation is not None:  # the base moved, the feet on their contact points
             q[:3] += perturbation.base_offset
             q[7:] = robot.inverse_kinematics(q[:7], footholds[0], q0=q[7:])
@@ -568,7 +568,7 @@ class JumpMPCExecutor:
             floor_z=float(np.min(footholds[..., 2])),
         )
 
-    def _initial_state(self, stance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def initial_state(self, stance: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Standing over the start stones: nominal base height above them, feet placed by IK, at rest."""
         robot = self.robot
         ground = float(stance[:, 2].mean())

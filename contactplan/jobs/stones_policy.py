@@ -116,7 +116,7 @@ def canonical(jumps: list) -> tuple:
 
 
 def _episode(task: Any, comp: Any, rng: np.random.Generator) -> tuple[dict, dict, Any]:
-    """One policy run on ``task``: (its row, its plan dict or {}, the executed jumps)."""
+    """One policy run on ``task``: (its row, its plan dict or {}, the execution or None)."""
     keep: dict[str, Any] = {}
     row, plan = plan_stones_task(task, comp, rng, keep=keep)
     result = keep.get("result")
@@ -490,7 +490,7 @@ def _recorded_inputs(comp: Any, tasks: list, n: int) -> list[dict]:
     out = []
     for k in range(n):
         terrain = tasks[k % len(tasks)].terrain
-        q, v = executor._initial_state(terrain.stones[list(terrain.start)])
+        q, v = executor.initial_state(terrain.stones[list(terrain.start)])
         sample = encode_sample(terrain, q, v, comp.robot.foot_positions(q), terrain.goal)
         out.append({key: torch.from_numpy(np.asarray(val))[None] for key, val in sample.items()})
     return out

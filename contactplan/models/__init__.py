@@ -36,4 +36,3 @@ def summary(model: Any, batch: Any = None, *, depth: int = 3) -> str:
         col_names=("output_size", "num_params") if batch is not None else ("num_params",),
     )
     return str(stats)
-

@@ -104,8 +104,8 @@ def project_to_stones(terrain: Any, points: np.ndarray) -> tuple[np.ndarray, np.
 
 class DemonstrationRecorder:
     """An ``on_stance`` hook of ``JumpMPCExecutor.run`` that records a sample before each jump of a fixed
-    plan (not in its last stance) and changes nothing: the input at the state of the stance's start, the target the plan's next two
-    stances (:func:`target_stances`).
+    plan (not in its last stance) and changes nothing: the input at the state of the stance's start, the
+    target the plan's next two stances (:func:`target_stances`).
 
     Args:
         terrain: the map executed; robot: Solo12 (its ``foot_positions``).
