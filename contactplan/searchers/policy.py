@@ -34,6 +34,9 @@ class PolicySearchConfig:
     sampling_steps: int | None = None
     max_calls: int = 12
     candidates: int = 1
+    # s of wall time after which the planner stops asking (the plan ends where it is); the safety net of
+    # max_calls, the deterministic limit; null: none
+    time_limit_s: float | None = None
 
     def __post_init__(self) -> None:
         require(bool(self.checkpoint), "checkpoint", "is empty: give a trained model's checkpoint file")
@@ -42,6 +45,8 @@ class PolicySearchConfig:
         require(ok, "sampling_steps", f"must be an integer >= 1 or null, got {steps!r}")
         require(isinstance(self.max_calls, int) and self.max_calls >= 1, "max_calls", "must be >= 1")
         require(isinstance(self.candidates, int) and self.candidates >= 1, "candidates", "must be >= 1")
+        limit = self.time_limit_s
+        require(limit is None or limit > 0, "time_limit_s", f"must be > 0 or null, got {limit!r}")
 
 
 class PolicyPlanner:
@@ -58,6 +63,7 @@ class PolicyPlanner:
         steps: DDIM steps (None: the model's); max_calls: policy calls at most.
         candidates: samples per call, in one batch; valid_jump: ``valid_jump(stance, next)`` of the task
             (the search's kinematic rules), by which the planner picks among the candidates.
+        deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
 
     Attributes:
         calls: one dict per call: ``stance`` (its index), ``latency_ms`` (the model's sample call),
@@ -76,10 +82,11 @@ class PolicyPlanner:
         max_calls: int,
         candidates: int = 1,
         valid_jump: Any = None,
+        deadline: float | None = None,
     ) -> None:
         self.model, self.terrain, self.robot = model, terrain, robot
         self.generator, self.steps, self.max_calls = generator, steps, max_calls
-        self.candidates, self.valid_jump = candidates, valid_jump
+        self.candidates, self.valid_jump, self.deadline = candidates, valid_jump, deadline
         self.calls: list[dict[str, Any]] = []
 
     def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
@@ -90,7 +97,9 @@ class PolicyPlanner:
         terrain = self.terrain
         if tuple(jumps[stance]) == tuple(terrain.goal):
             return None  # on the goal: it stands
-        if len(self.calls) >= self.max_calls:
+        if len(self.calls) >= self.max_calls or (
+            self.deadline is not None and time.perf_counter() > self.deadline
+        ):
             return None  # the plan ends where it is (not at the goal: a failure)
         sample = encode_sample(terrain, q, v, self.robot.foot_positions(q), terrain.goal)
         k = self.candidates
@@ -140,8 +149,8 @@ class PolicySearch:
     the goal the plan's last stance; ``state`` every stance executed (``evaluation.solution`` is the
     execution; its ``jumps`` the same stances), ``n_checks`` 1 (the execution), ``n_iterations`` the policy
     calls. ``stats``: ``policy_calls``, ``latency_ms_median`` / ``_p95``, ``projection_mm_mean`` / ``_max``.
-    ``stopped_by``: "found", "max_calls" (not at the goal after them) or "execution" (the physics run
-    failed: ``evaluation.solution.reason``). The model's noise comes from ``rng``.
+    ``stopped_by``: "found", "max_calls" (not at the goal after them), "time_limit" or "execution" (the
+    physics run failed: ``evaluation.solution.reason``). The model's noise comes from ``rng``.
     """
 
     #: the problems it plans for (it needs their encoder and a physics checker)
@@ -184,6 +193,8 @@ class PolicySearch:
             valid_jump=getattr(problem, "valid_jump", None),
         )
         t0 = time.perf_counter()
+        if self.cfg.time_limit_s is not None:
+            planner.deadline = t0 + self.cfg.time_limit_s
         with torch.inference_mode():
             result = executor.run(terrain, [terrain.start], solver, on_stance=planner, goal=terrain.goal)
         wall = time.perf_counter() - t0
@@ -208,6 +219,8 @@ class PolicySearch:
             stop = "found"
         elif not at_goal and len(planner.calls) >= self.cfg.max_calls:
             stop = "max_calls"  # the policy did not reach the goal in its calls
+        elif not at_goal and planner.deadline is not None and time.perf_counter() > planner.deadline:
+            stop = "time_limit"
         else:
             stop = "execution"  # the physics run failed (evaluation.solution.reason says how)
         return SearchResult(
