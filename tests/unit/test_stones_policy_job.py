@@ -98,3 +98,20 @@ def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
         assert out == [expected, expected]
         # one candidate: the paper's planner takes it as projected, with no test of the rules
         assert planner.calls[0]["valid"] is (None if candidates == 1 else True)
+
+
+def test_the_planner_asks_nothing_past_its_deadline():
+    import time
+
+    from contactplan.searchers.policy import PolicyPlanner
+
+    terrain = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
+
+    class Never:
+        def sample(self, batch, *, generator=None, steps=None):
+            raise AssertionError("asked past the deadline")
+
+    planner = PolicyPlanner(
+        Never(), terrain, None, generator=None, steps=None, max_calls=5, deadline=time.perf_counter() - 1.0
+    )
+    assert planner(0, np.zeros(19), np.zeros(18), [terrain.start]) is None and planner.calls == []
