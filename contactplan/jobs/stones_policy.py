@@ -432,6 +432,7 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
                     max_calls=job.max_calls,
                     candidates=job.candidates,
                     valid_jump=comp.problem.task(terrain).valid_jump,  # on the stones left
+                    denoiser=pcomp.searcher.denoiser,
                 )
                 remover = StoneRemover(planner, terrain, stones, job.removed_per_jump, rng)
                 with torch.inference_mode():

@@ -37,6 +37,9 @@ class PolicySearchConfig:
     # s of wall time after which the planner stops asking (the plan ends where it is); the safety net of
     # max_calls, the deterministic limit; null: none
     time_limit_s: float | None = None
+    # a diffusion model's denoising network through TorchScript (traced once per batch size): the same
+    # samples to float precision, a third less time per call (policy_latency)
+    traced: bool = True
 
     def __post_init__(self) -> None:
         require(bool(self.checkpoint), "checkpoint", "is empty: give a trained model's checkpoint file")
@@ -64,6 +67,8 @@ class PolicyPlanner:
         candidates: samples per call, in one batch; valid_jump: ``valid_jump(stance, next)`` of the task
             (the search's kinematic rules), by which the planner picks among the candidates.
         deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
+        denoiser: ``denoiser(batch)``: the network a diffusion model's ``sample`` steps with (``unet=``;
+            e.g. :meth:`PolicySearch.denoiser`'s traced one), None: the model's own.
 
     Attributes:
         calls: one dict per call: ``stance`` (its index), ``latency_ms`` (the model's sample call),
@@ -83,10 +88,12 @@ class PolicyPlanner:
         candidates: int = 1,
         valid_jump: Any = None,
         deadline: float | None = None,
+        denoiser: Any = None,
     ) -> None:
         self.model, self.terrain, self.robot = model, terrain, robot
         self.generator, self.steps, self.max_calls = generator, steps, max_calls
         self.candidates, self.valid_jump, self.deadline = candidates, valid_jump, deadline
+        self.denoiser = denoiser
         self.calls: list[dict[str, Any]] = []
 
     def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
@@ -106,8 +113,10 @@ class PolicyPlanner:
         batch = {
             key: torch.from_numpy(np.repeat(np.asarray(v)[None], k, axis=0)) for key, v in sample.items()
         }
+        unet = self.denoiser(batch) if self.denoiser is not None else None  # traced once, not timed
+        extra = {} if unet is None else {"unet": unet}
         t0 = time.perf_counter()
-        out = self.model.sample(batch, generator=self.generator, steps=self.steps)
+        out = self.model.sample(batch, generator=self.generator, steps=self.steps, **extra)
         latency = 1e3 * (time.perf_counter() - t0)
         world = to_world(q, out["targets"].double().numpy().reshape(-1, 3)).reshape(k, 8, 3)
         if "indices" in out:
@@ -165,11 +174,24 @@ class PolicySearch:
             raise ValueError("searcher 'policy' takes its model from checkpoint (method.model must be null)")
         self.cfg = cfg
         self.model, self.meta = load_checkpoint(checkpoint_path(cfg.checkpoint))
+        self._traced: dict[int, Any] = {}
         if not callable(getattr(self.model, "sample", None)):
             raise ValueError(
                 f"searcher.checkpoint {cfg.checkpoint}: model {type(self.model).__name__} has no sample() "
                 "(a locomotion policy: mlp, pointer_net or unet1d)"
             )
+
+    def denoiser(self, batch: dict[str, Any]) -> Any:
+        """The traced denoising network of a diffusion model at ``batch``'s size (traced on first use), or
+        None (``traced`` off, or a model without one: mlp, pointer_net)."""
+        if not self.cfg.traced or not hasattr(self.model, "unet"):
+            return None
+        size = int(batch["stones"].shape[0])
+        if size not in self._traced:
+            from contactplan.models.latency import traced_unet
+
+            self._traced[size] = traced_unet(self.model, batch)
+        return self._traced[size]
 
     def search(self, problem: Any, solver: Any, *, rng: np.random.Generator) -> SearchResult:
         import torch
@@ -191,6 +213,7 @@ class PolicySearch:
             max_calls=self.cfg.max_calls,
             candidates=self.cfg.candidates,
             valid_jump=getattr(problem, "valid_jump", None),
+            denoiser=self.denoiser,
         )
         t0 = time.perf_counter()
         if self.cfg.time_limit_s is not None:

@@ -115,3 +115,27 @@ def test_the_planner_asks_nothing_past_its_deadline():
         Never(), terrain, None, generator=None, steps=None, max_calls=5, deadline=time.perf_counter() - 1.0
     )
     assert planner(0, np.zeros(19), np.zeros(18), [terrain.start]) is None and planner.calls == []
+
+
+def test_the_traced_denoiser_gives_the_eager_samples(tmp_path):
+    import torch
+
+    from contactplan.learning.checkpoint import model_config_of, save_checkpoint
+    from contactplan.models.unet1d import build
+    from contactplan.searchers.policy import PolicySearch
+
+    torch.manual_seed(0)
+    model = build(widths=(16, 32), n_groups=4)
+    for p in model.parameters():  # the zero-initialised last layer would make every step the same
+        p.data.normal_(0.0, 0.1)
+    path = save_checkpoint(
+        tmp_path / "u.pt", model_name="unet1d", model_config=model_config_of(model), model=model
+    )
+    search = PolicySearch(checkpoint=str(path))
+    batch = search.model.example_batch(3, generator=torch.Generator().manual_seed(1))
+    eager = search.model.sample(batch, generator=torch.Generator().manual_seed(2), steps=5)["targets"]
+    denoiser = search.denoiser(batch)
+    assert denoiser is not None and search.denoiser(batch) is denoiser  # traced once per batch size
+    traced = search.model.sample(batch, generator=torch.Generator().manual_seed(2), steps=5, unet=denoiser)
+    torch.testing.assert_close(traced["targets"], eager, rtol=1e-4, atol=1e-5)
+    assert PolicySearch(checkpoint=str(path), traced=False).denoiser(batch) is None
