@@ -183,6 +183,26 @@ def _unseen_goals(comp: Any, cfg: DictConfig, job: Any, run_dir: Path, maps: ran
     return out
 
 
+def _call_summary(rows: list[dict]) -> dict[str, float]:
+    """The policy calls of ``rows`` (runs): projection error mean and max (mm) and median latency (ms)."""
+    return {
+        "projection_mm_mean": float(np.nanmean([r["projection_mm_mean"] for r in rows])),
+        "projection_mm_max": float(np.nanmax([r["projection_mm_max"] for r in rows])),
+        "latency_ms_median": float(np.nanmedian([r["latency_ms_median"] for r in rows])),
+    }
+
+
+def _metrics(experiment: str, summary: list[dict], keys: tuple[str, ...]) -> dict[str, float]:
+    """The numbers of a summary table as ``<experiment>/<key values>/<column>`` (e.g.
+    ``static_env/Diffusion/unseen/success_rate``); empty cells are left out."""
+    return {
+        "/".join([experiment, *(str(s[k]) for k in keys), column]): float(v)
+        for s in summary
+        for column, v in s.items()
+        if column not in keys and isinstance(v, (int, float))
+    }
+
+
 def _multimod(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[list[dict], dict[str, float]]:
     from contactplan.problems.stepping_stones.terrain import terrain_with_goal
 
@@ -232,19 +252,14 @@ def _multimod(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[list
                 **{f"plan_{i}": sum(r["mode"] == f"plan {i}" for r in ok) for i in range(len(demos))},
                 "other_plans": sum(r["mode"] == "other" for r in ok),
                 "distinct_plans": len({r["plan"] for r in ok}),
-                "projection_mm_mean": float(np.nanmean([r["projection_mm_mean"] for r in mine])),
-                "projection_mm_max": float(np.nanmax([r["projection_mm_max"] for r in mine])),
-                "latency_ms_median": float(np.nanmedian([r["latency_ms_median"] for r in mine])),
+                **_call_summary(mine),
             }
         )
     columns = list(summary[0])
     md = write_table(summary, columns, run_dir / "multimod")
     log.info("multimod\n%s", md)
     _plot_paths(terrain, paths, run_dir / "multimod_paths.png")
-    metrics = {
-        f"multimod/{s['policy']}/{k}": float(v) for s in summary for k, v in s.items() if k != "policy"
-    }
-    return rows, metrics
+    return rows, _metrics("multimod", summary, ("policy",))
 
 
 def _plot_paths(terrain: Any, paths: dict[str, list[np.ndarray]], out: Path) -> Path:
@@ -352,20 +367,12 @@ def _static_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[li
                     if split == "train" and ok
                     else "",
                     "distinct_plans": len({r["plan"] for r in ok}),
-                    "projection_mm_mean": float(np.nanmean([r["projection_mm_mean"] for r in mine])),
-                    "projection_mm_max": float(np.nanmax([r["projection_mm_max"] for r in mine])),
-                    "latency_ms_median": float(np.nanmedian([r["latency_ms_median"] for r in mine])),
+                    **_call_summary(mine),
                 }
             )
     md = write_table(summary, list(summary[0]), run_dir / "static_env")
     log.info("static_env (%d unseen goals that MCTS solved)\n%s", len(unseen), md)
-    metrics = {
-        f"static_env/{s['policy']}/{s['split']}/{k}": float(v)
-        for s in summary
-        for k, v in s.items()
-        if k not in ("policy", "split") and v != ""
-    }
-    return rows, metrics
+    return rows, _metrics("static_env", summary, ("policy", "split"))
 
 
 class StoneRemover:
@@ -474,10 +481,7 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
         )
     md = write_table(summary, list(summary[0]), run_dir / "dynamic_env")
     log.info("dynamic_env\n%s", md)
-    metrics = {
-        f"dynamic_env/{s['policy']}/{k}": float(v) for s in summary for k, v in s.items() if k != "policy"
-    }
-    return rows, metrics
+    return rows, _metrics("dynamic_env", summary, ("policy",))
 
 
 def _recorded_inputs(comp: Any, tasks: list, n: int) -> list[dict]:
@@ -541,13 +545,7 @@ def _policy_latency(
         torch.set_num_threads(threads)
     md = write_table(summary, list(summary[0]), run_dir / "policy_latency")
     log.info("policy_latency (one torch thread, batch 1; success on %d unseen goals)\n%s", len(unseen), md)
-    metrics = {
-        f"policy_latency/{s['policy']}/steps_{s['steps']}/{k}": float(v)
-        for s in summary
-        for k, v in s.items()
-        if k not in ("policy", "steps") and isinstance(v, (int, float))
-    }
-    return rows, metrics
+    return rows, _metrics("policy_latency", summary, ("policy", "steps"))
 
 
 @JOBS.register("stones_policy", config=StonesPolicyJobConfig)
