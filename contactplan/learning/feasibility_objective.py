@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Any
-
-import lightning.pytorch as pl
 import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from contactplan.learning.objective import SupervisedObjective
+
 __all__ = ["FeasibilityObjective"]
 
 
-class FeasibilityObjective(pl.LightningModule):
+class FeasibilityObjective(SupervisedObjective):
     """Trains a classifier (output ``feasible_logit``) on the feasibility labels of search samples.
 
     loss = BCE-with-logits over the labelled rows (``feasible`` 0 / 1; unlabelled -1 rows are ignored),
@@ -30,19 +29,11 @@ class FeasibilityObjective(pl.LightningModule):
     def __init__(
         self, model: nn.Module, *, pos_weight: float = 1.0, lr: float = 1e-3, weight_decay: float = 0.0
     ) -> None:
-        super().__init__()
         if not pos_weight > 0:
             raise ValueError(f"pos_weight must be > 0, got {pos_weight!r}")
-        self.model = model
-        self.lr, self.weight_decay = float(lr), float(weight_decay)
+        super().__init__(model, lr=lr, weight_decay=weight_decay, pos_weight=float(pos_weight))
         self.register_buffer("pos_weight", torch.tensor(float(pos_weight)), persistent=False)
-        self.save_hyperparameters(
-            {"pos_weight": float(pos_weight), "lr": self.lr, "weight_decay": self.weight_decay}
-        )
         self._counts: dict[str, Tensor] = {}
-
-    def forward(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        return self.model(batch)
 
     def _step(self, batch: dict[str, Tensor], stage: str) -> Tensor:
         logits = self.model(batch)["feasible_logit"]
@@ -71,12 +62,6 @@ class FeasibilityObjective(pl.LightningModule):
         self.log(f"{stage}/accuracy", (tp + tn) / (pos + neg))
         self.log(f"{stage}/balanced_accuracy", sum(rates) / len(rates))
 
-    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        return self._step(batch, "train")
-
-    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        return self._step(batch, "val")
-
     def on_train_epoch_end(self) -> None:
         self._epoch_end("train")
 
@@ -88,6 +73,3 @@ class FeasibilityObjective(pl.LightningModule):
 
     def on_validation_epoch_start(self) -> None:
         self._counts.pop("val", None)
-
-    def configure_optimizers(self) -> Any:
-        return torch.optim.Adam(self.model.parameters(), lr=self.lr, weight_decay=self.weight_decay)

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-from typing import Any
-
-import lightning.pytorch as pl
 import torch
 from torch import Tensor, nn
 from torch.nn import functional as F
 
+from contactplan.learning.objective import SupervisedObjective
+
 __all__ = ["PointerObjective"]
 
 
-class PointerObjective(pl.LightningModule):
+class PointerObjective(SupervisedObjective):
     """Trains a model with output ``logits`` (B, 8, N) (masked: -inf at removed stones) against the
     batch's ``target_index`` (B, 8), with teacher forcing (the batch's ``target_index`` feeds the decoder).
 
@@ -28,14 +27,10 @@ class PointerObjective(pl.LightningModule):
         weight_decay: AdamW's decoupled weight decay.
     """
 
-    def __init__(self, model: nn.Module, *, lr: float = 1e-3, weight_decay: float = 0.0) -> None:
-        super().__init__()
-        self.model = model
-        self.lr, self.weight_decay = float(lr), float(weight_decay)
-        self.save_hyperparameters({"lr": self.lr, "weight_decay": self.weight_decay})
+    optimizer = torch.optim.AdamW
 
-    def forward(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        return self.model(batch)
+    def __init__(self, model: nn.Module, *, lr: float = 1e-3, weight_decay: float = 0.0) -> None:
+        super().__init__(model, lr=lr, weight_decay=weight_decay)
 
     def _step(self, batch: dict[str, Tensor], stage: str) -> Tensor:
         logits = self.model(batch)["logits"]
@@ -55,12 +50,3 @@ class PointerObjective(pl.LightningModule):
         whole = right.min(1).values.mean()
         self.log(f"{stage}/accuracy", whole, on_step=False, on_epoch=True, batch_size=n)
         return loss
-
-    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        return self._step(batch, "train")
-
-    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        return self._step(batch, "val")
-
-    def configure_optimizers(self) -> Any:
-        return torch.optim.AdamW(self.model.parameters(), lr=self.lr, weight_decay=self.weight_decay)

@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any
-
-import lightning.pytorch as pl
 import torch
 from torch import Tensor, nn
+
+from contactplan.learning.objective import SupervisedObjective
 
 __all__ = ["PolicyValueObjective", "policy_value_terms"]
 
@@ -42,7 +41,7 @@ def policy_value_terms(out: dict[str, Tensor], batch: dict[str, Tensor]) -> dict
     }
 
 
-class PolicyValueObjective(pl.LightningModule):
+class PolicyValueObjective(SupervisedObjective):
     """Trains a policy-value model (outputs ``policy_logits``, ``value``) on search samples.
 
     loss = policy cross-entropy (masked log-softmax vs normalised visits) + ``value_weight`` * value MSE.
@@ -60,15 +59,8 @@ class PolicyValueObjective(pl.LightningModule):
     def __init__(
         self, model: nn.Module, *, lr: float = 1e-3, weight_decay: float = 0.0, value_weight: float = 1.0
     ) -> None:
-        super().__init__()
-        self.model = model
-        self.lr, self.weight_decay, self.value_weight = float(lr), float(weight_decay), float(value_weight)
-        self.save_hyperparameters(
-            {"lr": self.lr, "weight_decay": self.weight_decay, "value_weight": self.value_weight}
-        )
-
-    def forward(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        return self.model(batch)
+        super().__init__(model, lr=lr, weight_decay=weight_decay, value_weight=float(value_weight))
+        self.value_weight = float(value_weight)
 
     def _step(self, batch: dict[str, Tensor], stage: str) -> Tensor:
         terms = policy_value_terms(self.model(batch), batch)
@@ -80,12 +72,3 @@ class PolicyValueObjective(pl.LightningModule):
         for key in ("policy_ce", "policy_kl", "top1"):
             self.log(f"{stage}/{key}", terms[key], on_step=False, on_epoch=True, batch_size=n_policy)
         return loss
-
-    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        return self._step(batch, "train")
-
-    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        return self._step(batch, "val")
-
-    def configure_optimizers(self) -> Any:
-        return torch.optim.Adam(self.model.parameters(), lr=self.lr, weight_decay=self.weight_decay)

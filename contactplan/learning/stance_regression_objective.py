@@ -2,11 +2,10 @@
 
 from __future__ import annotations
 
-from typing import Any
-
-import lightning.pytorch as pl
 import torch
 from torch import Tensor, nn
+
+from contactplan.learning.objective import SupervisedObjective
 
 __all__ = ["StanceRegressionObjective", "foot_error_mm"]
 
@@ -16,7 +15,7 @@ def foot_error_mm(predicted: Tensor, target: Tensor) -> Tensor:
     return 1e3 * (predicted - target).norm(dim=-1).mean()
 
 
-class StanceRegressionObjective(pl.LightningModule):
+class StanceRegressionObjective(SupervisedObjective):
     """Trains a model with output ``targets`` (B, 8, 3) against the batch's ``target`` (B, 8, 3), m.
 
     loss = MSE over all coordinates (m²). Logs ``<stage>/loss`` and ``<stage>/error_mm`` (mean per-foot
@@ -28,14 +27,10 @@ class StanceRegressionObjective(pl.LightningModule):
         weight_decay: AdamW's decoupled weight decay.
     """
 
-    def __init__(self, model: nn.Module, *, lr: float = 1e-3, weight_decay: float = 0.0) -> None:
-        super().__init__()
-        self.model = model
-        self.lr, self.weight_decay = float(lr), float(weight_decay)
-        self.save_hyperparameters({"lr": self.lr, "weight_decay": self.weight_decay})
+    optimizer = torch.optim.AdamW
 
-    def forward(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        return self.model(batch)
+    def __init__(self, model: nn.Module, *, lr: float = 1e-3, weight_decay: float = 0.0) -> None:
+        super().__init__(model, lr=lr, weight_decay=weight_decay)
 
     def _step(self, batch: dict[str, Tensor], stage: str) -> Tensor:
         predicted = self.model(batch)["targets"]
@@ -45,12 +40,3 @@ class StanceRegressionObjective(pl.LightningModule):
         error = foot_error_mm(predicted.detach(), batch["target"])
         self.log(f"{stage}/error_mm", error, on_step=False, on_epoch=True, batch_size=n)
         return loss
-
-    def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        return self._step(batch, "train")
-
-    def validation_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:
-        return self._step(batch, "val")
-
-    def configure_optimizers(self) -> Any:
-        return torch.optim.AdamW(self.model.parameters(), lr=self.lr, weight_decay=self.weight_decay)
