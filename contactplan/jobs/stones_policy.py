@@ -506,7 +506,7 @@ def _policy_latency(
 ) -> tuple[list[dict], dict[str, float]]:
     import torch
 
-    from contactplan.models.latency import measure_latency
+    from contactplan.models.latency import RUNTIMES, measure_latency
 
     unseen = _unseen_goals(comp, cfg, job, run_dir, range(job.n_maps))[: job.latency_goals]
     if not unseen:
@@ -522,12 +522,12 @@ def _policy_latency(
                 pcomp = _policy_comp(comp, label, checkpoint, steps, job)
                 model = pcomp.searcher.model
                 timing = {}
-                # eager, and for a diffusion model its denoising network traced by TorchScript
-                for mode in ("eager", "traced") if model.config.name == "unet1d" else ("eager",):
+                # eager, and for a diffusion model its denoising network in each runtime
+                for runtime in RUNTIMES if model.config.name == "unet1d" else ("eager",):
                     t = measure_latency(
-                        model, inputs[0], steps=steps, repeats=job.latency_repeats, traced=mode == "traced"
+                        model, inputs[0], steps=steps, repeats=job.latency_repeats, runtime=runtime
                     )
-                    timing.update({f"{mode}_p50_ms": t["p50_ms"], f"{mode}_p95_ms": t["p95_ms"]})
+                    timing.update({f"{runtime}_p50_ms": t["p50_ms"], f"{runtime}_p95_ms": t["p95_ms"]})
                 results = []
                 for k, (task, _, _) in enumerate(unseen):
                     task = comp.problem.task(task.terrain)

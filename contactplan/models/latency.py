@@ -1,41 +1,94 @@
-"""Wall-clock latency of a policy's ``sample`` call (p50 / p95 in ms), eager and with a traced denoiser."""
+"""Wall-clock latency of a policy's ``sample`` call (p50 / p95 in ms), and the runtimes a diffusion model's
+denoising network can run in: its eager PyTorch module, a TorchScript trace, or ONNX Runtime."""
 
 from __future__ import annotations
 
+import logging
 import time
-from typing import Any
+from collections.abc import Callable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import torch
 
-__all__ = ["measure_latency", "traced_unet"]
+if TYPE_CHECKING:  # torch is imported where it is used: the searcher config reads RUNTIMES without it
+    import torch
+
+__all__ = ["RUNTIMES", "denoiser", "measure_latency"]
+
+# how a diffusion model's per-step network runs: its own module, a frozen TorchScript trace, or an ONNX
+# Runtime session of the graph exported by torch.onnx (dynamo)
+RUNTIMES = ("eager", "torchscript", "onnxruntime")
+
+Denoiser = Callable[["torch.Tensor", "torch.Tensor"], "torch.Tensor"]
 
 
-def traced_unet(model: Any, batch: dict[str, torch.Tensor]) -> Any:
-    """``torch.jit.trace`` of ``model.unet`` (a diffusion model's convolutions of one step, given the
-    step's FiLM parameters) at ``batch``'s size, frozen for inference; it takes the place of ``model.unet``
-    in ``model.sample(..., unet=...)``.
+def denoiser(model: Any, batch: dict[str, torch.Tensor], runtime: str) -> Denoiser | None:
+    """The denoising network of a diffusion model in ``runtime``, at ``batch``'s size; it takes the place of
+    ``model.unet`` in ``model.sample(..., unet=...)`` and gives its samples to float precision.
 
     Args:
-        model: a diffusion policy (``condition``, ``films``, ``unet``), left unchanged.
-        batch: an input of the batch size to trace at.
+        model: a diffusion policy (``condition``, ``films``, ``unet``), left unchanged (set to eval).
+        batch: an input of the batch size to build for.
+        runtime: one of :data:`RUNTIMES`. ``eager``: None (the model's own ``unet``). ``torchscript``:
+            ``torch.jit.trace``, frozen and optimised for inference. ``onnxruntime``: the step exported by
+            ``torch.onnx.export(dynamo=True)`` and run by an ONNX Runtime CPU session with
+            ``torch.get_num_threads()`` intra-op threads (set at build time).
     """
+    if runtime not in RUNTIMES:
+        raise ValueError(f"runtime {runtime!r} is not one of {RUNTIMES}")
+    if runtime == "eager":
+        return None
+    import torch
+
+    from contactplan.models.mlp_inputs import N_TARGETS
+
+    class Step(torch.nn.Module):
+        """``model.unet`` as a module of its own: the convolutions of one denoising step, given its FiLM
+        parameters (``x`` (B, 8, 3), ``films`` (B, F)) -> ε (B, 8, 3)."""
+
+        def __init__(self) -> None:
+            super().__init__()
+            self.model = model
+
+        def forward(self, x: torch.Tensor, films: torch.Tensor) -> torch.Tensor:
+            return self.model.unet(x, films)
+
     model.eval()
+    step = Step().eval()
     with torch.no_grad():
         b = batch["stones"].shape[0]
         films = model.films(model.condition(batch), torch.zeros(b, dtype=torch.long))
-        noisy = torch.zeros(b, 8, 3)
+        noisy = torch.zeros(b, N_TARGETS, 3)
+        if runtime == "torchscript":
+            traced = torch.jit.trace(step, (noisy, films), check_trace=False)
+            return torch.jit.optimize_for_inference(torch.jit.freeze(traced))
+        return _onnxruntime_step(step, noisy, films)
 
-        class _Step(torch.nn.Module):
-            def __init__(self) -> None:
-                super().__init__()
-                self.model = model
 
-            def forward(self, x: torch.Tensor, f: torch.Tensor) -> torch.Tensor:
-                return self.model.unet(x, f)
+def _onnxruntime_step(step: torch.nn.Module, noisy: torch.Tensor, films: torch.Tensor) -> Denoiser:
+    import onnxruntime as ort
+    import torch
 
-        traced = torch.jit.trace(_Step().eval(), (noisy, films), check_trace=False)
-        return torch.jit.optimize_for_inference(torch.jit.freeze(traced))
+    quiet = logging.getLogger("torch.onnx")  # its export logs a line per op set it skips
+    level = quiet.level
+    quiet.setLevel(logging.ERROR)
+    try:
+        program = torch.onnx.export(step, (noisy, films), dynamo=True, verbose=False)
+    finally:
+        quiet.setLevel(level)
+    options = ort.SessionOptions()
+    options.intra_op_num_threads = torch.get_num_threads()
+    options.inter_op_num_threads = 1
+    session = ort.InferenceSession(
+        program.model_proto.SerializeToString(), options, providers=["CPUExecutionProvider"]
+    )
+    x_name, films_name = (i.name for i in session.get_inputs())
+
+    def run(x: torch.Tensor, f: torch.Tensor) -> torch.Tensor:
+        out = session.run(None, {x_name: x.detach().numpy(), films_name: f.detach().numpy()})[0]
+        return torch.from_numpy(out)
+
+    return run
 
 
 def measure_latency(
@@ -46,7 +99,7 @@ def measure_latency(
     repeats: int = 50,
     warmup: int = 5,
     threads: int | None = 1,
-    traced: bool = False,
+    runtime: str = "eager",
 ) -> dict[str, float]:
     """Time ``repeats`` calls of ``model.sample(batch, steps=steps)`` after ``warmup`` calls.
 
@@ -56,19 +109,21 @@ def measure_latency(
         steps: sampling steps (diffusion models; None: the model's default).
         repeats, warmup: timed and untimed calls.
         threads: ``torch.set_num_threads`` for the measurement (restored afterwards); None: unchanged.
-        traced: sample with :func:`traced_unet` (diffusion models only).
+        runtime: the denoiser's runtime (:func:`denoiser`; diffusion models only), built before the timing.
 
     Returns:
         ``p50_ms``, ``p95_ms``, ``mean_ms`` (wall-clock per call) and ``threads``.
     """
+    import torch
+
     old = torch.get_num_threads()
     if threads is not None:
         torch.set_num_threads(int(threads))
     try:
         model.eval()
         kwargs: dict[str, Any] = {"steps": steps}
-        if traced:
-            kwargs["unet"] = traced_unet(model, batch)
+        if runtime != "eager":
+            kwargs["unet"] = denoiser(model, batch, runtime)
         times = []
         with torch.inference_mode():
             for i in range(warmup + repeats):
@@ -91,6 +146,8 @@ def measure_latency(
 if __name__ == "__main__":  # python -m contactplan.models.latency [steps] [repeats]
     import sys
 
+    import torch
+
     from contactplan import plugins
     from contactplan.registry import MODELS
 
@@ -100,9 +157,9 @@ if __name__ == "__main__":  # python -m contactplan.models.latency [steps] [repe
     for name in ("mlp", "pointer_net", "unet1d"):
         net = MODELS.get(name)().eval()
         one = net.example_batch(1, generator=torch.Generator().manual_seed(0))
-        for label, tr in [("eager", False), *([("traced", True)] if hasattr(net, "unet") else [])]:
-            r = measure_latency(net, one, steps=n_steps, repeats=n_repeats, traced=tr)
+        for runtime in RUNTIMES if hasattr(net, "unet") else ("eager",):
+            r = measure_latency(net, one, steps=n_steps, repeats=n_repeats, runtime=runtime)
             print(
-                f"{name:>12} {label:<12}: p50 {r['p50_ms']:.2f} ms, p95 {r['p95_ms']:.2f} ms "
+                f"{name:>12} {runtime:<12}: p50 {r['p50_ms']:.2f} ms, p95 {r['p95_ms']:.2f} ms "
                 f"({n_steps} steps where it has steps, batch 1, 1 thread)"
             )

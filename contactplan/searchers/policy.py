@@ -10,6 +10,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from contactplan.config import configure, require
+from contactplan.models.latency import RUNTIMES
 from contactplan.problems.base import Evaluation, SearchResult
 from contactplan.registry import SEARCHERS
 
@@ -37,9 +38,10 @@ class PolicySearchConfig:
     # s of wall time after which the planner stops asking (the plan ends where it is); the safety net of
     # max_calls, the deterministic limit; null: none
     time_limit_s: float | None = None
-    # a diffusion model's denoising network through TorchScript (traced once per batch size): the same
-    # samples to float precision, a third less time per call (policy_latency)
-    traced: bool = True
+    # how a diffusion model's denoising network runs (built once per batch size; the same samples to float
+    # precision): eager (its PyTorch module), torchscript (a frozen trace), onnxruntime (an ONNX Runtime
+    # session of its torch.onnx export; the fastest in policy_latency)
+    runtime: str = "onnxruntime"
 
     def __post_init__(self) -> None:
         require(bool(self.checkpoint), "checkpoint", "is empty: give a trained model's checkpoint file")
@@ -50,6 +52,7 @@ class PolicySearchConfig:
         require(isinstance(self.candidates, int) and self.candidates >= 1, "candidates", "must be >= 1")
         limit = self.time_limit_s
         require(limit is None or limit > 0, "time_limit_s", f"must be > 0 or null, got {limit!r}")
+        require(self.runtime in RUNTIMES, "runtime", f"must be one of {RUNTIMES}, got {self.runtime!r}")
 
 
 class PolicyPlanner:
@@ -68,7 +71,7 @@ class PolicyPlanner:
             (the search's kinematic rules), by which the planner picks among the candidates.
         deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
         denoiser: ``denoiser(batch)``: the network a diffusion model's ``sample`` steps with (``unet=``;
-            e.g. :meth:`PolicySearch.denoiser`'s traced one), None: the model's own.
+            e.g. :meth:`PolicySearch.denoiser`'s), None: the model's own.
 
     Attributes:
         calls: one dict per call: ``stance`` (its index), ``latency_ms`` (the model's sample call),
@@ -113,7 +116,7 @@ class PolicyPlanner:
         batch = {
             key: torch.from_numpy(np.repeat(np.asarray(v)[None], k, axis=0)) for key, v in sample.items()
         }
-        unet = self.denoiser(batch) if self.denoiser is not None else None  # traced once, not timed
+        unet = self.denoiser(batch) if self.denoiser is not None else None  # built once, not timed
         extra = {} if unet is None else {"unet": unet}
         t0 = time.perf_counter()
         out = self.model.sample(batch, generator=self.generator, steps=self.steps, **extra)
@@ -174,7 +177,7 @@ class PolicySearch:
             raise ValueError("searcher 'policy' takes its model from checkpoint (method.model must be null)")
         self.cfg = cfg
         self.model, self.meta = load_checkpoint(checkpoint_path(cfg.checkpoint))
-        self._traced: dict[int, Any] = {}
+        self._denoisers: dict[int, Any] = {}
         if not callable(getattr(self.model, "sample", None)):
             raise ValueError(
                 f"searcher.checkpoint {cfg.checkpoint}: model {type(self.model).__name__} has no sample() "
@@ -182,16 +185,16 @@ class PolicySearch:
             )
 
     def denoiser(self, batch: dict[str, Any]) -> Any:
-        """The traced denoising network of a diffusion model at ``batch``'s size (traced on first use), or
-        None (``traced`` off, or a model without one: mlp, pointer_net)."""
-        if not self.cfg.traced or not hasattr(self.model, "unet"):
+        """The denoising network of a diffusion model in ``runtime`` at ``batch``'s size (built on first
+        use), or None (``runtime`` eager, or a model without one: mlp, pointer_net)."""
+        if self.cfg.runtime == "eager" or not hasattr(self.model, "unet"):
             return None
         size = int(batch["stones"].shape[0])
-        if size not in self._traced:
-            from contactplan.models.latency import traced_unet
+        if size not in self._denoisers:
+            from contactplan.models.latency import denoiser
 
-            self._traced[size] = traced_unet(self.model, batch)
-        return self._traced[size]
+            self._denoisers[size] = denoiser(self.model, batch, self.cfg.runtime)
+        return self._denoisers[size]
 
     def search(self, problem: Any, solver: Any, *, rng: np.random.Generator) -> SearchResult:
         import torch

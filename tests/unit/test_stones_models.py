@@ -131,16 +131,30 @@ def test_ddim_sampling_equals_diffusers_scheduler_steps():
         torch.testing.assert_close(got, model.unnormalise(x), atol=1e-5, rtol=1e-5)
 
 
-def test_the_traced_step_gives_the_eager_samples():
-    from contactplan.models.latency import measure_latency, traced_unet
+@pytest.mark.parametrize("runtime", ["torchscript", "onnxruntime"])
+def test_each_denoiser_runtime_gives_the_eager_samples(runtime):
+    from contactplan.models.latency import denoiser, measure_latency
 
     model = _model("unet1d", widths=[16, 32], n_groups=4)
-    batch = _batch(model, b=1)
+    for p in model.parameters():  # the zero-initialised last layer would make every step the same
+        p.data.normal_(0.0, 0.1)
+    batch = _batch(model, b=2)
     eager = model.sample(batch, generator=torch.Generator().manual_seed(3))["targets"]
-    traced = model.sample(batch, generator=torch.Generator().manual_seed(3), unet=traced_unet(model, batch))
-    torch.testing.assert_close(traced["targets"], eager, atol=1e-5, rtol=1e-5)
-    r = measure_latency(model, batch, steps=3, repeats=3, warmup=1)
+    step = denoiser(model, batch, runtime)
+    other = model.sample(batch, generator=torch.Generator().manual_seed(3), unet=step)["targets"]
+    another = model.sample(batch, generator=torch.Generator().manual_seed(4))["targets"]
+    assert not torch.allclose(eager, another)  # the steps matter: a wrong denoiser would show
+    torch.testing.assert_close(other, eager, atol=1e-5, rtol=1e-5)
+    r = measure_latency(model, batch, steps=3, repeats=3, warmup=1, runtime=runtime)
     assert 0 < r["p50_ms"] <= r["p95_ms"] and r["threads"] == 1.0
+
+
+def test_an_unknown_runtime_is_refused():
+    from contactplan.models.latency import denoiser
+
+    model = _model("unet1d", widths=[16, 32], n_groups=4)
+    with pytest.raises(ValueError, match="runtime 'tensorrt' is not one of"):
+        denoiser(model, _batch(model, b=1), "tensorrt")
 
 
 def test_ddim_reproduces_a_two_mode_distribution():

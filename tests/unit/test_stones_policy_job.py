@@ -2,6 +2,7 @@
 the dynamic environment."""
 
 import numpy as np
+import pytest
 
 from contactplan.jobs.stones_policy import StoneRemover, canonical
 from contactplan.problems.stepping_stones.encoding import encode_sample
@@ -117,7 +118,7 @@ def test_the_planner_asks_nothing_past_its_deadline():
     assert planner(0, np.zeros(19), np.zeros(18), [terrain.start]) is None and planner.calls == []
 
 
-def test_the_traced_denoiser_gives_the_eager_samples(tmp_path):
+def test_the_planner_builds_its_denoiser_once_per_batch_size(tmp_path):
     import torch
 
     from contactplan.learning.checkpoint import model_config_of, save_checkpoint
@@ -135,7 +136,9 @@ def test_the_traced_denoiser_gives_the_eager_samples(tmp_path):
     batch = search.model.example_batch(3, generator=torch.Generator().manual_seed(1))
     eager = search.model.sample(batch, generator=torch.Generator().manual_seed(2), steps=5)["targets"]
     denoiser = search.denoiser(batch)
-    assert denoiser is not None and search.denoiser(batch) is denoiser  # traced once per batch size
-    traced = search.model.sample(batch, generator=torch.Generator().manual_seed(2), steps=5, unet=denoiser)
-    torch.testing.assert_close(traced["targets"], eager, rtol=1e-4, atol=1e-5)
-    assert PolicySearch(checkpoint=str(path), traced=False).denoiser(batch) is None
+    assert denoiser is not None and search.denoiser(batch) is denoiser  # built once per batch size
+    fast = search.model.sample(batch, generator=torch.Generator().manual_seed(2), steps=5, unet=denoiser)
+    torch.testing.assert_close(fast["targets"], eager, rtol=1e-4, atol=1e-5)
+    assert PolicySearch(checkpoint=str(path), runtime="eager").denoiser(batch) is None
+    with pytest.raises(ValueError, match="runtime"):
+        PolicySearch(checkpoint=str(path), runtime="tensorrt")
