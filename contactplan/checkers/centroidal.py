@@ -143,6 +143,23 @@ class CentroidalCheck:
             reason=reason,
         )
 
+    def stance_legs_ok(self, terrain: Any, stances: Any) -> bool:
+        """Whether each stance of ``stances`` ((S, 4) stone ids), held at rest (the CoM ``com_height`` above
+        the stance's centre, base level), keeps every foot within ``leg_reach`` of its hip and every leg
+        ``leg_clearance`` from the other stones (the checks that are configured). The static, solver-free
+        part of :meth:`check`: what the policy planner asks of a candidate's stances (microseconds, no ADMM).
+        """
+        feet = terrain.stones[np.asarray(stances, dtype=int)]  # (S, 4, 3)
+        com = feet.mean(axis=1) + np.array([0.0, 0.0, self.gait.com_height])  # (S, 3)
+        if self.leg_reach is not None:
+            reach = np.linalg.norm(feet - (com[:, None] + self._hips[None]), axis=-1)
+            if float(reach.max()) > self.leg_reach:
+                return False
+        if self.cfg.leg_clearance is not None:
+            clear = self.leg_clearance(terrain, com, feet, np.ones(feet.shape[:2], dtype=bool))[0]
+            return clear >= self.cfg.leg_clearance
+        return True
+
     def leg_clearance(
         self, terrain: Any, com: np.ndarray, feet: np.ndarray, contact: np.ndarray
     ) -> tuple[float, int, int, int]:

@@ -28,6 +28,8 @@ class PolicySearchConfig:
     ``candidates``: samples drawn per call (one batched call); the planner keeps the one whose two jumps
     obey the search's kinematic rules (``task.valid_jump``) with the smallest projection error, the
     smallest error where none does. 1: the paper's planner (one sample, projected).
+    ``check_legs``: with candidates > 1, prefer among those the ones whose two stances, held at rest, also
+    pass the gate's leg reach and clearance (``CentroidalCheck.stance_legs_ok``; no solver).
     """
 
     name: str = "policy"
@@ -35,6 +37,7 @@ class PolicySearchConfig:
     sampling_steps: int | None = None
     max_calls: int = 12
     candidates: int = 1
+    check_legs: bool = True
     # s of wall time after which the planner stops asking (the plan ends where it is); the safety net of
     # max_calls, the deterministic limit; null: none
     time_limit_s: float | None = None
@@ -68,7 +71,8 @@ class PolicyPlanner:
         terrain: the map; robot: Solo12; generator: the torch generator of the model's noise.
         steps: DDIM steps (None: the model's); max_calls: policy calls at most.
         candidates: samples per call, in one batch; valid_jump: ``valid_jump(stance, next)`` of the task
-            (the search's kinematic rules), by which the planner picks among the candidates.
+            (the search's kinematic rules), by which the planner picks among the candidates; legs_ok:
+            ``legs_ok(stances)`` ((2, 4) stone ids; None: not asked), preferred among the valid ones.
         deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
         denoiser: ``denoiser(batch)``: the network a diffusion model's ``sample`` steps with (``unet=``;
             e.g. :meth:`PolicySearch.denoiser`'s), None: the model's own.
@@ -90,13 +94,14 @@ class PolicyPlanner:
         max_calls: int,
         candidates: int = 1,
         valid_jump: Any = None,
+        legs_ok: Any = None,
         deadline: float | None = None,
         denoiser: Any = None,
     ) -> None:
         self.model, self.terrain, self.robot = model, terrain, robot
         self.generator, self.steps, self.max_calls = generator, steps, max_calls
         self.candidates, self.valid_jump, self.deadline = candidates, valid_jump, deadline
-        self.denoiser = denoiser
+        self.legs_ok, self.denoiser = legs_ok, denoiser
         self.calls: list[dict[str, Any]] = []
 
     def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
@@ -138,6 +143,8 @@ class PolicyPlanner:
                 if self.valid_jump(now, ids[i, :4]) and self.valid_jump(ids[i, :4], ids[i, 4:])
             ]
             valid = bool(ok)
+            if ok and self.legs_ok is not None:
+                ok = [i for i in ok if self.legs_ok(ids[i].reshape(2, 4))] or ok
             best = int(ok[0]) if ok else best
         first, second = tuple(int(i) for i in ids[best, :4]), tuple(int(i) for i in ids[best, 4:])
         self.calls.append(
@@ -196,6 +203,13 @@ class PolicySearch:
             self._denoisers[size] = denoiser(self.model, batch, self.cfg.runtime)
         return self._denoisers[size]
 
+    def _legs_ok(self, problem: Any) -> Any:
+        """``legs_ok(stances)`` of the task's gate (``check_legs`` on and a gate checker built), or None."""
+        gate = getattr(problem, "gate_checker", None)
+        if not self.cfg.check_legs or gate is None or not hasattr(gate, "stance_legs_ok"):
+            return None
+        return lambda stances: gate.stance_legs_ok(problem.terrain, stances)
+
     def search(self, problem: Any, solver: Any, *, rng: np.random.Generator) -> SearchResult:
         import torch
 
@@ -216,6 +230,7 @@ class PolicySearch:
             max_calls=self.cfg.max_calls,
             candidates=self.cfg.candidates,
             valid_jump=getattr(problem, "valid_jump", None),
+            legs_ok=self._legs_ok(problem),
             denoiser=self.denoiser,
         )
         t0 = time.perf_counter()

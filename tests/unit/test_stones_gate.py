@@ -133,6 +133,22 @@ def test_leg_clearance_finds_a_knee_over_a_stone():
     )
 
 
+def test_the_static_leg_check_of_stances_at_rest():
+    """Stances held at rest: the start and the row ahead pass; a stance with a foot a stone too far out fails
+    the reach; a stone raised beside a leg fails the clearance; with neither limit set everything passes."""
+    ter = _map()
+    check = CentroidalCheck(mass=2.5, leg_reach=0.30, leg_clearance=0.03)
+    assert check.stance_legs_ok(ter, [START, NEAR])
+    wide = (START[0] + 2, *START[1:])  # FL two columns out: 0.2 m from its place
+    assert not CentroidalCheck(mass=2.5, leg_reach=0.30).stance_legs_ok(ter, [START, wide])
+    stones = ter.stones.copy()
+    stones[41, 2] += 0.2  # the stone behind the FL foot, 20 cm higher: beside its knee (pointing back)
+    tall = dataclasses.replace(ter, stones=stones, heights=stones[:, 2])
+    clearance = CentroidalCheck(mass=2.5, leg_clearance=0.05)
+    assert clearance.stance_legs_ok(ter, [START]) and not clearance.stance_legs_ok(tall, [START])
+    assert CentroidalCheck(mass=2.5).stance_legs_ok(tall, [START, wide])
+
+
 def test_the_first_gate_budget_rejections_are_free():
     task = SteppingStonesProblem(checker=Physics(), gate="enforce", gate_budget=1).task(_map(raise_goal=0.8))
     first = task.evaluate((START, NEAR), CentroidalADMM())

@@ -101,6 +101,45 @@ def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
         assert planner.calls[0]["valid"] is (None if candidates == 1 else True)
 
 
+def test_the_planner_prefers_the_candidate_whose_legs_pass():
+    """Two candidates that both obey the jump rules: the closer one fails ``legs_ok``, so the other is kept;
+    with no valid candidate passing, the legs test is not what decides."""
+    import torch
+
+    from contactplan.searchers.policy import PolicyPlanner
+
+    terrain = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
+    start = terrain.start
+    ahead, further = tuple(i + 9 for i in start), tuple(i + 18 for i in start)
+
+    class TwoCandidates:  # row 0: exactly on the stones, row 1: 5 mm off
+        def sample(self, batch, *, generator=None, steps=None):
+            stones = batch["stones"][0]
+            targets = torch.stack([stones[list(ahead + further)], stones[list(ahead + ahead)]])
+            targets[1] += 0.005
+            return {"targets": targets}
+
+    class Robot:
+        def foot_positions(self, q):
+            return terrain.stones[list(start)]
+
+    q = np.zeros(19)
+    q[2], q[6] = 0.3, 1.0
+    for legs_ok, expected in ((lambda s: tuple(s[1]) != further, [ahead, ahead]), (None, [ahead, further])):
+        planner = PolicyPlanner(
+            TwoCandidates(),
+            terrain,
+            Robot(),
+            generator=None,
+            steps=None,
+            max_calls=3,
+            candidates=2,
+            valid_jump=lambda a, b: True,
+            legs_ok=legs_ok,
+        )
+        assert planner(0, q, np.zeros(18), [start]) == expected
+
+
 def test_the_planner_asks_nothing_past_its_deadline():
     import time
 
