@@ -62,6 +62,11 @@ class StonesPolicyJobConfig:
     # samples per policy call, the kinematically valid one with the least projection error kept
     # (searcher=policy's candidates; 1: the paper's planner)
     candidates: int = 1
+    # with candidates > 1, prefer those whose stances pass the gate's leg reach and clearance at rest
+    # (searcher=policy's check_legs)
+    check_legs: bool = True
+    # with candidates > 1 and none valid: stay (jump in place, draw again) or closest (searcher=policy's)
+    on_invalid: str = "stay"
     runs: int = 20
     multimod_goal: list[int] = field(default_factory=lambda: [2, 2])
     multimod_plans: list[list[list[int]]] = field(default_factory=lambda: [list(p) for p in MULTIMOD_PLANS])
@@ -99,7 +104,12 @@ def _policy_comp(comp: LocomotionComponents, label: str, checkpoint: str, steps:
 
     try:
         searcher = PolicySearch(
-            checkpoint=checkpoint, sampling_steps=steps, max_calls=job.max_calls, candidates=job.candidates
+            checkpoint=checkpoint,
+            sampling_steps=steps,
+            max_calls=job.max_calls,
+            candidates=job.candidates,
+            check_legs=job.check_legs,
+            on_invalid=job.on_invalid,
         )
     except (ValueError, OSError) as err:
         raise ConfigError(f"job.policies.{label}", str(err)) from err
@@ -439,6 +449,10 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
                     max_calls=job.max_calls,
                     candidates=job.candidates,
                     valid_jump=comp.problem.task(terrain).valid_jump,  # on the stones left
+                    # the legs' clearance on the map before the removals: a removed stone stays in the
+                    # simulator as an obstacle
+                    legs_ok=pcomp.searcher.legs_check(task, task.terrain),
+                    on_invalid=pcomp.searcher.cfg.on_invalid,
                     denoiser=pcomp.searcher.denoiser,
                 )
                 remover = StoneRemover(planner, terrain, stones, job.removed_per_jump, rng)

@@ -38,6 +38,9 @@ class PolicySearchConfig:
     max_calls: int = 12
     candidates: int = 1
     check_legs: bool = True
+    # with candidates > 1 and none obeying the jump rules: stay (jump in place; the next call draws again,
+    # within max_calls) or closest (execute the one of least projection error)
+    on_invalid: str = "stay"
     # s of wall time after which the planner stops asking (the plan ends where it is); the safety net of
     # max_calls, the deterministic limit; null: none
     time_limit_s: float | None = None
@@ -55,6 +58,11 @@ class PolicySearchConfig:
         require(isinstance(self.candidates, int) and self.candidates >= 1, "candidates", "must be >= 1")
         limit = self.time_limit_s
         require(limit is None or limit > 0, "time_limit_s", f"must be > 0 or null, got {limit!r}")
+        require(
+            self.on_invalid in ("stay", "closest"),
+            "on_invalid",
+            f"must be stay or closest, got {self.on_invalid!r}",
+        )
         require(self.runtime in RUNTIMES, "runtime", f"must be one of {RUNTIMES}, got {self.runtime!r}")
 
 
@@ -72,7 +80,9 @@ class PolicyPlanner:
         steps: DDIM steps (None: the model's); max_calls: policy calls at most.
         candidates: samples per call, in one batch; valid_jump: ``valid_jump(stance, next)`` of the task
             (the search's kinematic rules), by which the planner picks among the candidates; legs_ok:
-            ``legs_ok(stances)`` ((2, 4) stone ids; None: not asked), preferred among the valid ones.
+            ``legs_ok(stances)`` ((2, 4) stone ids; None: not asked), preferred among the valid ones;
+            on_invalid: where no candidate obeys the rules, "closest" takes the one of least projection
+            error, "stay" jumps in place (the next call draws again).
         deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
         denoiser: ``denoiser(batch)``: the network a diffusion model's ``sample`` steps with (``unet=``;
             e.g. :meth:`PolicySearch.denoiser`'s), None: the model's own.
@@ -95,13 +105,14 @@ class PolicyPlanner:
         candidates: int = 1,
         valid_jump: Any = None,
         legs_ok: Any = None,
+        on_invalid: str = "closest",
         deadline: float | None = None,
         denoiser: Any = None,
     ) -> None:
         self.model, self.terrain, self.robot = model, terrain, robot
         self.generator, self.steps, self.max_calls = generator, steps, max_calls
         self.candidates, self.valid_jump, self.deadline = candidates, valid_jump, deadline
-        self.legs_ok, self.denoiser = legs_ok, denoiser
+        self.legs_ok, self.on_invalid, self.denoiser = legs_ok, on_invalid, denoiser
         self.calls: list[dict[str, Any]] = []
 
     def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
@@ -147,6 +158,8 @@ class PolicyPlanner:
                 ok = [i for i in ok if self.legs_ok(ids[i].reshape(2, 4))] or ok
             best = int(ok[0]) if ok else best
         first, second = tuple(int(i) for i in ids[best, :4]), tuple(int(i) for i in ids[best, 4:])
+        if valid is False and self.on_invalid == "stay":
+            first = second = tuple(int(i) for i in jumps[stance])  # jump in place and ask again
         self.calls.append(
             {
                 "stance": stance,
@@ -203,12 +216,14 @@ class PolicySearch:
             self._denoisers[size] = denoiser(self.model, batch, self.cfg.runtime)
         return self._denoisers[size]
 
-    def _legs_ok(self, problem: Any) -> Any:
-        """``legs_ok(stances)`` of the task's gate (``check_legs`` on and a gate checker built), or None."""
+    def legs_check(self, problem: Any, terrain: Any = None) -> Any:
+        """``legs_ok(stances)`` of the task's gate on ``terrain`` (None: the task's; its available stones
+        are the obstacles), or None (``check_legs`` off or no gate checker)."""
         gate = getattr(problem, "gate_checker", None)
         if not self.cfg.check_legs or gate is None or not hasattr(gate, "stance_legs_ok"):
             return None
-        return lambda stances: gate.stance_legs_ok(problem.terrain, stances)
+        terrain = problem.terrain if terrain is None else terrain
+        return lambda stances: gate.stance_legs_ok(terrain, stances)
 
     def search(self, problem: Any, solver: Any, *, rng: np.random.Generator) -> SearchResult:
         import torch
@@ -230,7 +245,8 @@ class PolicySearch:
             max_calls=self.cfg.max_calls,
             candidates=self.cfg.candidates,
             valid_jump=getattr(problem, "valid_jump", None),
-            legs_ok=self._legs_ok(problem),
+            legs_ok=self.legs_check(problem),
+            on_invalid=self.cfg.on_invalid,
             denoiser=self.denoiser,
         )
         t0 = time.perf_counter()

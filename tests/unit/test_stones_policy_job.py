@@ -101,6 +101,44 @@ def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
         assert planner.calls[0]["valid"] is (None if candidates == 1 else True)
 
 
+def test_with_no_valid_candidate_the_planner_stays_or_takes_the_closest():
+    import torch
+
+    from contactplan.problems.stepping_stones.problem import SteppingStonesProblem
+    from contactplan.searchers.policy import PolicyPlanner
+
+    terrain = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
+    task = SteppingStonesProblem(n_removed=0).task(terrain)
+    start = terrain.start
+    ahead = tuple(i + 9 for i in start)
+    crossed = (ahead[1], ahead[0], ahead[2], ahead[3])
+
+    class Crossed:  # every candidate crosses its legs
+        def sample(self, batch, *, generator=None, steps=None):
+            stones = batch["stones"][0]
+            return {"targets": torch.stack([stones[list(crossed + crossed)]] * len(batch["stones"]))}
+
+    class Robot:
+        def foot_positions(self, q):
+            return terrain.stones[list(start)]
+
+    q = np.zeros(19)
+    q[2], q[6] = 0.3, 1.0
+    for on_invalid, expected in (("stay", [start, start]), ("closest", [crossed, crossed])):
+        planner = PolicyPlanner(
+            Crossed(),
+            terrain,
+            Robot(),
+            generator=None,
+            steps=None,
+            max_calls=3,
+            candidates=3,
+            valid_jump=task.valid_jump,
+            on_invalid=on_invalid,
+        )
+        assert planner(0, q, np.zeros(18), [start]) == expected and planner.calls[0]["valid"] is False
+
+
 def test_the_planner_prefers_the_candidate_whose_legs_pass():
     """Two candidates that both obey the jump rules: the closer one fails ``legs_ok``, so the other is kept;
     with no valid candidate passing, the legs test is not what decides."""
