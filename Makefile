@@ -43,17 +43,19 @@ guide: $(STAMP)
 	  job.export=checkpoints/cube_feasibility.pt
 
 # The locomotion policies that the stones_* policy experiments use (checkpoints/stones_*.pt): the multimod and
-# multigoal demonstrations on the training seed (each resumes where it stopped), then the four trainings.
+# multigoal demonstrations on the training seed (each resumes where it stopped; multigoal in two joblib shards
+# of 60 maps), then the four trainings.
 POLICY_RUN = OMP_NUM_THREADS=1 $(BIN)/python -m contactplan logger=none job.progress=false
 policies: $(STAMP)
 	$(POLICY_RUN) +experiment=stones_collect_multimod hydra.run.dir=outputs/collect/stones_multimod
-	$(POLICY_RUN) +experiment=stones_collect_multigoal hydra.run.dir=outputs/collect/stones_multigoal
+	$(POLICY_RUN) --multirun +experiment=stones_collect_multigoal job.n_maps=60 \
+	  hydra/launcher=joblib hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2 \
+	  hydra.sweep.dir=outputs/collect/stones_multigoal60
 	$(POLICY_RUN) +experiment=stones_train_mlp job.export=checkpoints/stones_mlp_multimod.pt
 	$(POLICY_RUN) +experiment=stones_train_pointer_net job.export=checkpoints/stones_pointer_net_multimod.pt
 	$(POLICY_RUN) +experiment=stones_train_diffusion job.export=checkpoints/stones_unet1d_multimod.pt \
 	  job.export_dtype=float16
-	$(POLICY_RUN) +experiment=stones_train_diffusion job.dataset_dir=outputs/datasets/stones/multigoal \
-	  job.batch_size=128 job.max_epochs=300 \
+	$(POLICY_RUN) threads=2 +experiment=stones_train_diffusion_multigoal \
 	  job.export=checkpoints/stones_unet1d_multigoal.pt job.export_dtype=float16
 
 lint: $(STAMP)
