@@ -69,13 +69,16 @@ def _onnxruntime_step(step: torch.nn.Module, noisy: torch.Tensor, films: torch.T
     import onnxruntime as ort
     import torch
 
-    quiet = logging.getLogger("torch.onnx")  # its export logs a line per op set it skips
-    level = quiet.level
-    quiet.setLevel(logging.ERROR)
+    # the exporter and its graph passes log a line per op set skipped and per initializer merged
+    quiet = [logging.getLogger(name) for name in ("torch.onnx", "onnxscript", "onnx_ir")]
+    levels = [logger.level for logger in quiet]
+    for logger in quiet:
+        logger.setLevel(logging.ERROR)
     try:
         program = torch.onnx.export(step, (noisy, films), dynamo=True, verbose=False)
     finally:
-        quiet.setLevel(level)
+        for logger, level in zip(quiet, levels, strict=True):
+            logger.setLevel(level)
     options = ort.SessionOptions()
     options.intra_op_num_threads = torch.get_num_threads()
     options.inter_op_num_threads = 1
