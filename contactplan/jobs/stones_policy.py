@@ -67,6 +67,8 @@ class StonesPolicyJobConfig:
     check_legs: bool = True
     # with candidates > 1 and none valid: stay (jump in place, draw again) or closest (searcher=policy's)
     on_invalid: str = "stay"
+    # stone (each foot onto its nearest stone, the paper's) or stance (searcher=policy's projection)
+    projection: str = "stone"
     runs: int = 20
     multimod_goal: list[int] = field(default_factory=lambda: [2, 2])
     multimod_plans: list[list[list[int]]] = field(default_factory=lambda: [list(p) for p in MULTIMOD_PLANS])
@@ -110,6 +112,7 @@ def _policy_comp(comp: LocomotionComponents, label: str, checkpoint: str, steps:
             candidates=job.candidates,
             check_legs=job.check_legs,
             on_invalid=job.on_invalid,
+            projection=job.projection,
         )
     except (ValueError, OSError) as err:
         raise ConfigError(f"job.policies.{label}", str(err)) from err
@@ -440,6 +443,7 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
             for t in range(job.dynamic_trials):
                 terrain = dataclasses.replace(task.terrain, removed=task.terrain.removed.copy())
                 rng = np.random.default_rng(task_seed(cfg.seed, 11, g * 1000 + t))
+                live = comp.problem.task(terrain)  # the task on the stones left as they are removed
                 planner = PolicyPlanner(
                     model,
                     terrain,
@@ -448,11 +452,12 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
                     steps=None,
                     max_calls=job.max_calls,
                     candidates=job.candidates,
-                    valid_jump=comp.problem.task(terrain).valid_jump,  # on the stones left
+                    valid_jump=live.valid_jump,  # on the stones left
                     # the legs' clearance on the map before the removals: a removed stone stays in the
                     # simulator as an obstacle
                     legs_ok=pcomp.searcher.legs_check(task, task.terrain),
                     on_invalid=pcomp.searcher.cfg.on_invalid,
+                    next_stances=live.next_stances if job.projection == "stance" else None,
                     denoiser=pcomp.searcher.denoiser,
                 )
                 remover = StoneRemover(planner, terrain, stones, job.removed_per_jump, rng)

@@ -41,6 +41,9 @@ class PolicySearchConfig:
     # with candidates > 1 and none obeying the jump rules: stay (jump in place; the next call draws again,
     # within max_calls) or closest (execute the one of least projection error)
     on_invalid: str = "stay"
+    # stone: each predicted foot onto its nearest available stone (the paper's); stance: each predicted
+    # stance onto the nearest whole stance one jump away under the search's kinematic rules
+    projection: str = "stone"
     # s of wall time after which the planner stops asking (the plan ends where it is); the safety net of
     # max_calls, the deterministic limit; null: none
     time_limit_s: float | None = None
@@ -63,6 +66,11 @@ class PolicySearchConfig:
             "on_invalid",
             f"must be stay or closest, got {self.on_invalid!r}",
         )
+        require(
+            self.projection in ("stone", "stance"),
+            "projection",
+            f"must be stone or stance, got {self.projection!r}",
+        )
         require(self.runtime in RUNTIMES, "runtime", f"must be one of {RUNTIMES}, got {self.runtime!r}")
 
 
@@ -82,7 +90,9 @@ class PolicyPlanner:
             (the search's kinematic rules), by which the planner picks among the candidates; legs_ok:
             ``legs_ok(stances)`` ((2, 4) stone ids; None: not asked), preferred among the valid ones;
             on_invalid: where no candidate obeys the rules, "closest" takes the one of least projection
-            error, "stay" jumps in place (the next call draws again).
+            error, "stay" jumps in place (the next call draws again); next_stances: ``next_stances(stance)``
+            of the task ((M, 4) the stances one jump away), given: each predicted stance is projected
+            onto the nearest of those as a whole instead of foot by foot.
         deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
         denoiser: ``denoiser(batch)``: the network a diffusion model's ``sample`` steps with (``unet=``;
             e.g. :meth:`PolicySearch.denoiser`'s), None: the model's own.
@@ -106,6 +116,7 @@ class PolicyPlanner:
         valid_jump: Any = None,
         legs_ok: Any = None,
         on_invalid: str = "closest",
+        next_stances: Any = None,
         deadline: float | None = None,
         denoiser: Any = None,
     ) -> None:
@@ -113,6 +124,7 @@ class PolicyPlanner:
         self.generator, self.steps, self.max_calls = generator, steps, max_calls
         self.candidates, self.valid_jump, self.deadline = candidates, valid_jump, deadline
         self.legs_ok, self.on_invalid, self.denoiser = legs_ok, on_invalid, denoiser
+        self.next_stances = next_stances
         self.calls: list[dict[str, Any]] = []
 
     def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
@@ -138,16 +150,18 @@ class PolicyPlanner:
         out = self.model.sample(batch, generator=self.generator, steps=self.steps, **extra)
         latency = 1e3 * (time.perf_counter() - t0)
         world = to_world(q, out["targets"].double().numpy().reshape(-1, 3)).reshape(k, 8, 3)
+        now = tuple(int(i) for i in jumps[stance])
         if "indices" in out:
             ids = out["indices"].numpy().astype(int)
             errors = np.linalg.norm(world - terrain.stones[ids], axis=-1)
+        elif self.next_stances is not None:
+            ids, errors = self._project_stances(now, world)
         else:
             flat_ids, flat_err = project_to_stones(terrain, world.reshape(-1, 3))
             ids, errors = flat_ids.reshape(k, 8), flat_err.reshape(k, 8)
         order = np.argsort(errors.sum(axis=1), kind="stable")
         best, valid = int(order[0]), None
         if self.valid_jump is not None and k > 1:
-            now = tuple(jumps[stance])
             ok = [
                 i
                 for i in order
@@ -159,7 +173,7 @@ class PolicyPlanner:
             best = int(ok[0]) if ok else best
         first, second = tuple(int(i) for i in ids[best, :4]), tuple(int(i) for i in ids[best, 4:])
         if valid is False and self.on_invalid == "stay":
-            first = second = tuple(int(i) for i in jumps[stance])  # jump in place and ask again
+            first = second = now  # jump in place and ask again
         self.calls.append(
             {
                 "stance": stance,
@@ -170,6 +184,23 @@ class PolicyPlanner:
             }
         )
         return [first] if first == tuple(terrain.goal) else [first, second]
+
+    def _project_stances(self, now: tuple[int, ...], world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Each candidate's two stances ((K, 8, 3) world predictions) projected onto whole stances: the
+        first onto the stance one jump from ``now`` (``next_stances``) whose 4 stones are nearest in sum,
+        the second likewise from the first (where no jump is left, the stance stays). Returns ids (K, 8)
+        and the distances (K, 8), m."""
+        stones = self.terrain.stones
+        ids = np.empty(world.shape[:2], dtype=int)
+        for c, pred in enumerate(world):
+            stance = now
+            for half in (slice(0, 4), slice(4, 8)):
+                options = self.next_stances(stance)
+                if options.shape[0]:
+                    cost = np.linalg.norm(stones[options] - pred[half][None], axis=-1).sum(axis=1)
+                    stance = tuple(int(i) for i in options[int(np.argmin(cost))])
+                ids[c, half] = stance
+        return ids, np.linalg.norm(world - stones[ids], axis=-1)
 
 
 @SEARCHERS.register("policy", config=PolicySearchConfig)
@@ -247,6 +278,7 @@ class PolicySearch:
             valid_jump=getattr(problem, "valid_jump", None),
             legs_ok=self.legs_check(problem),
             on_invalid=self.cfg.on_invalid,
+            next_stances=problem.next_stances if self.cfg.projection == "stance" else None,
             denoiser=self.denoiser,
         )
         t0 = time.perf_counter()

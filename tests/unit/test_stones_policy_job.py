@@ -139,6 +139,42 @@ def test_with_no_valid_candidate_the_planner_stays_or_takes_the_closest():
         assert planner(0, q, np.zeros(18), [start]) == expected and planner.calls[0]["valid"] is False
 
 
+def test_stance_projection_lands_on_a_whole_stance_one_jump_away():
+    """Predictions 6 cm off the row ahead, the FL foot halfway to its neighbour: foot by foot, FL may land
+    on the wrong stone; projected as a stance, both stances are legal jumps and the first is the row ahead."""
+    import torch
+
+    from contactplan.problems.stepping_stones.problem import SteppingStonesProblem
+    from contactplan.searchers.policy import PolicyPlanner
+
+    terrain = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
+    task = SteppingStonesProblem(n_removed=0).task(terrain)
+    start = terrain.start
+    ahead = tuple(i + 9 for i in start)
+
+    class Off:
+        def sample(self, batch, *, generator=None, steps=None):
+            stones = batch["stones"][0]
+            targets = stones[list(ahead + ahead)].clone()
+            targets[0, 1] += 0.07  # FL halfway towards the next stone in y (base frame = world here)
+            return {"targets": targets[None]}
+
+    class Robot:
+        def foot_positions(self, q):
+            return terrain.stones[list(start)]
+
+    q = np.zeros(19)
+    q[2], q[6] = 0.3, 1.0
+    planner = PolicyPlanner(
+        Off(), terrain, Robot(), generator=None, steps=None, max_calls=3, next_stances=task.next_stances
+    )
+    first, second = planner(0, q, np.zeros(18), [start])
+    assert first == ahead and task.valid_jump(start, first) and task.valid_jump(first, second)
+    assert any(tuple(s) == ahead for s in task.next_stances(start))
+    terrain.removed = np.append(terrain.removed, ahead[0]).astype(int)  # a stone of it removed: never used
+    assert not any(ahead[0] in s for s in task.next_stances(start))
+
+
 def test_the_planner_prefers_the_candidate_whose_legs_pass():
     """Two candidates that both obey the jump rules: the closer one fails ``legs_ok``, so the other is kept;
     with no valid candidate passing, the legs test is not what decides."""

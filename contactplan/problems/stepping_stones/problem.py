@@ -393,6 +393,13 @@ class SteppingStonesTask:
             return bool(np.all(np.linalg.norm(off, axis=-1) <= self.stance_tolerance))
         return True
 
+    def next_stances(self, stance: Sequence[int]) -> np.ndarray:
+        """(M, 4) every stance one jump from ``stance`` under the expansion's kinematic rules (those of
+        :meth:`valid_jump`, staying excluded) on the stones available now (a map whose stones are removed
+        while the robot moves)."""
+        combos = self._kinematic_successors(tuple(int(i) for i in stance))
+        return combos[self.terrain.available[combos].all(axis=1)] if combos.shape[0] else combos
+
     def _kinematic_successors(self, stance: Stance) -> np.ndarray:
         """(M, 4) every next stance that the pruning rules allow (before ranking), timed as pruning."""
         t0 = time.perf_counter()
