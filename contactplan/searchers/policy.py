@@ -187,18 +187,18 @@ class PolicyPlanner:
 
     def _project_stances(self, now: tuple[int, ...], world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each candidate's two stances ((K, 8, 3) world predictions) projected onto whole stances: the
-        first onto the stance one jump from ``now`` (``next_stances``) whose 4 stones are nearest in sum,
-        the second likewise from the first (where no jump is left, the stance stays). Returns ids (K, 8)
-        and the distances (K, 8), m."""
+        first onto the stance one jump from ``now`` (``next_stances``, or ``now`` itself) whose 4 stones are
+        nearest in sum, the second likewise from the first. Returns ids (K, 8) and the distances (K, 8), m.
+        """
         stones = self.terrain.stones
         ids = np.empty(world.shape[:2], dtype=int)
         for c, pred in enumerate(world):
             stance = now
             for half in (slice(0, 4), slice(4, 8)):
-                options = self.next_stances(stance)
-                if options.shape[0]:
-                    cost = np.linalg.norm(stones[options] - pred[half][None], axis=-1).sum(axis=1)
-                    stance = tuple(int(i) for i in options[int(np.argmin(cost))])
+                # staying is a jump too (the demonstrations open with jumps in place)
+                options = np.vstack([np.asarray(stance)[None], self.next_stances(stance)])
+                cost = np.linalg.norm(stones[options] - pred[half][None], axis=-1).sum(axis=1)
+                stance = tuple(int(i) for i in options[int(np.argmin(cost))])
                 ids[c, half] = stance
         return ids, np.linalg.norm(world - stones[ids], axis=-1)
 
