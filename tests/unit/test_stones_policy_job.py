@@ -58,6 +58,19 @@ def test_jumps_follow_the_search_rules_on_the_stones_left():
     assert not task.valid_jump(start, ahead)  # a stone removed since
 
 
+def _standing(terrain):
+    """A stand-in robot with its feet on the start stones, and a level base 0.3 m up (q: pinocchio's
+    free-flyer configuration, identity quaternion): the base frame is the world frame shifted up."""
+
+    class Robot:
+        def foot_positions(self, q):
+            return terrain.stones[list(terrain.start)]
+
+    q = np.zeros(19)
+    q[2], q[6] = 0.3, 1.0
+    return Robot(), q
+
+
 def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
     import torch
 
@@ -78,17 +91,12 @@ def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
             targets[1:] += 0.005
             return {"targets": targets}
 
-    class Robot:
-        def foot_positions(self, q):
-            return terrain.stones[list(start)]
-
-    q = np.zeros(19)
-    q[2], q[6] = 0.3, 1.0
+    robot, q = _standing(terrain)
     for candidates, expected in ((2, ahead), (1, crossed)):
         planner = PolicyPlanner(
             TwoCandidates(),
             terrain,
-            Robot(),
+            robot,
             generator=None,
             steps=None,
             max_calls=3,
@@ -118,17 +126,12 @@ def test_with_no_valid_candidate_the_planner_stays_or_takes_the_closest():
             stones = batch["stones"][0]
             return {"targets": torch.stack([stones[list(crossed + crossed)]] * len(batch["stones"]))}
 
-    class Robot:
-        def foot_positions(self, q):
-            return terrain.stones[list(start)]
-
-    q = np.zeros(19)
-    q[2], q[6] = 0.3, 1.0
+    robot, q = _standing(terrain)
     for on_invalid, expected in (("stay", [start, start]), ("closest", [crossed, crossed])):
         planner = PolicyPlanner(
             Crossed(),
             terrain,
-            Robot(),
+            robot,
             generator=None,
             steps=None,
             max_calls=3,
@@ -142,8 +145,6 @@ def test_with_no_valid_candidate_the_planner_stays_or_takes_the_closest():
 def test_stance_projection_lands_on_a_whole_stance_one_jump_away():
     """Predictions 6 cm off the row ahead, the FL foot halfway to its neighbour: foot by foot, FL may land
     on the wrong stone; projected as a stance, both stances are legal jumps and the first is the row ahead."""
-    import torch
-
     from contactplan.problems.stepping_stones.problem import SteppingStonesProblem
     from contactplan.searchers.policy import PolicyPlanner
 
@@ -159,14 +160,9 @@ def test_stance_projection_lands_on_a_whole_stance_one_jump_away():
             targets[0, 1] += 0.07  # FL halfway towards the next stone in y (base frame = world here)
             return {"targets": targets[None]}
 
-    class Robot:
-        def foot_positions(self, q):
-            return terrain.stones[list(start)]
-
-    q = np.zeros(19)
-    q[2], q[6] = 0.3, 1.0
+    robot, q = _standing(terrain)
     planner = PolicyPlanner(
-        Off(), terrain, Robot(), generator=None, steps=None, max_calls=3, next_stances=task.next_stances
+        Off(), terrain, robot, generator=None, steps=None, max_calls=3, next_stances=task.next_stances
     )
     first, second = planner(0, q, np.zeros(18), [start])
     assert first == ahead and task.valid_jump(start, first) and task.valid_jump(first, second)
@@ -193,17 +189,12 @@ def test_the_planner_prefers_the_candidate_whose_legs_pass():
             targets[1] += 0.005
             return {"targets": targets}
 
-    class Robot:
-        def foot_positions(self, q):
-            return terrain.stones[list(start)]
-
-    q = np.zeros(19)
-    q[2], q[6] = 0.3, 1.0
+    robot, q = _standing(terrain)
     for legs_ok, expected in ((lambda s: tuple(s[1]) != further, [ahead, ahead]), (None, [ahead, further])):
         planner = PolicyPlanner(
             TwoCandidates(),
             terrain,
-            Robot(),
+            robot,
             generator=None,
             steps=None,
             max_calls=3,
