@@ -243,7 +243,7 @@ class UNet1D(nn.Module):
         without the scheduler's per-step Python. The attention conditioning and the FiLM parameters of all
         steps are computed once per call (one batched pass over the FiLM layers), so that a step runs the
         convolutions only. ``unet``: a replacement of :meth:`unet` with its signature (e.g.
-        :func:`~contactplan.models.latency.traced_unet`). Deterministic given ``generator`` (the initial
+        :func:`~contactplan.models.latency.denoiser`). Deterministic given ``generator`` (the initial
         noise).
         """
         steps = int(steps or self.config.sampling_steps)
