@@ -293,13 +293,7 @@ class JumpMPCExecutor:
                 ahead = on_stance(stance_now, q, v, list(jumps))
                 if ahead is not None:
                     jumps = jumps[: stance_now + 1] + [tuple(int(i) for i in st) for st in ahead]
-                    kept = offsets[: stance_now + 1] if offsets is not None else None
-                    footholds = _footholds(terrain, jumps, kept)
-                    offsets = (
-                        None
-                        if kept is None
-                        else np.concatenate([kept, np.zeros((len(jumps) - len(kept), 4, 3))])
-                    )
+                    footholds = _footholds(terrain, jumps, offsets)  # stance i keeps offset i
                     goal = fixed_goal or jumps[-1]
                     reached = np.concatenate([reached, np.zeros(len(jumps), dtype=bool)])[: len(jumps)]
                     ref = self._references(footholds, dt, inertia)
@@ -679,7 +673,8 @@ class Perturbation:
             their contact points by IK).
         base_velocity: (6,) initial base linear (m/s) and angular (rad/s) velocity, base frame.
         foothold_offsets: (S, 4, 3) m, world frame, added to each planned contact point (a point inside its
-            stone's top), or None. Stances that ``on_stance`` adds get none.
+            stone's top), or None. Row i belongs to stance i, whichever stance ``on_stance`` puts there;
+            stances beyond S get none.
     """
 
     base_offset: np.ndarray = field(default_factory=lambda: np.zeros(3))

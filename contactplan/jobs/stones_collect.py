@@ -66,6 +66,9 @@ class StonesCollectJobConfig:
     base_velocity: float = 0.05  # m/s
     base_spin: float = 0.1  # rad/s
     foothold_offset: float = 0.015  # m (stone radius 0.044)
+    # how the executor learns the plan: all (from the start) or two (the next two stances at each stance
+    # start, as the policy planner gives them: the recorded states are those the policy meets)
+    reveal: str = "all"
     shard: int = 0  # this run does the units u with u % n_shards == shard
     n_shards: int = 1
     progress: bool = True
@@ -73,6 +76,7 @@ class StonesCollectJobConfig:
 
     def __post_init__(self) -> None:
         one_of(self, "dataset", DATASETS)
+        one_of(self, "reveal", ("all", "two"))
         counts(self, "n_maps", "n_goals", "n_paths", "path_searches", "n_repeats", "n_shards")
         at_least(self, 0, "shard", "base_offset", "base_velocity", "base_spin", "foothold_offset")
         require(self.shard < self.n_shards, "shard", f"must be in [0, n_shards = {self.n_shards})")
@@ -140,13 +144,15 @@ def execute_demonstrations(
     runs = []
     for p, jumps in enumerate(plans):
         for r in range(job.n_repeats):
-            recorder = DemonstrationRecorder(terrain, comp.robot)
+            revealed = job.reveal == "two"
+            recorder = DemonstrationRecorder(terrain, comp.robot, plan=jumps if revealed else None)
             result = executor.run(
                 terrain,
-                jumps,
+                jumps[:1] if revealed else jumps,
                 comp.solver,
                 on_stance=recorder,
                 perturbation=_perturbation(job, rng, len(jumps)),
+                goal=jumps[-1],
             )
             runs.append({"path": p, "repeat": r, "success": bool(result.success), "reason": result.reason})
             if result.success:

@@ -93,3 +93,32 @@ def test_the_recorder_writes_base_frame_targets_of_the_plan(terrain):
         to_world(q, sample["target"]), terrain.stones[[*terrain.goal, *terrain.goal]], atol=1e-6
     )
     assert int(sample["jump"]) == 1
+
+
+def test_a_revealing_recorder_gives_the_plan_two_stances_at_a_time(terrain):
+    """With ``plan``, each stance start returns the plan's next two stances (the executor began with the
+    first alone) and records the same targets as a recorder that saw the whole plan."""
+
+    class Robot:
+        def foot_positions(self, q):
+            return terrain.stones[list(terrain.start)]
+
+    middle = tuple(int(i) for i in np.asarray(terrain.start) + 9)
+    plan = [terrain.start, terrain.start, middle, terrain.goal]
+    revealing, whole = (
+        DemonstrationRecorder(terrain, Robot(), plan=plan),
+        DemonstrationRecorder(terrain, Robot()),
+    )
+    q, v = state([0.1, 0.0, 0.3], yaw_quaternion(0.3))
+    jumps = [terrain.start]
+    for s in range(len(plan)):
+        ahead = revealing(s, q, v, jumps)
+        assert whole(s, q, v, plan) is None
+        if s == len(plan) - 1:
+            assert ahead is None  # on the goal: nothing after it
+            break
+        assert ahead == plan[s + 1 : s + 3]
+        jumps = jumps[: s + 1] + ahead
+    assert len(revealing.samples) == len(whole.samples) == 3
+    for a, b in zip(revealing.samples, whole.samples, strict=True):
+        np.testing.assert_array_equal(a["target_index"], b["target_index"])

@@ -107,27 +107,34 @@ class DemonstrationRecorder:
     plan (not in its last stance) and changes nothing: the input at the state of the stance's start, the
     target the plan's next two stances (:func:`target_stances`).
 
+    With ``plan`` given, the executor starts from the first stance alone and the recorder reveals the plan
+    two stances at a time (at each stance start it returns the next two), as the policy planner does: the
+    MPC then sees the horizon it will see under the policy, and the recorded states are the policy's.
+
     Args:
         terrain: the map executed; robot: Solo12 (its ``foot_positions``).
+        plan: the stances to reveal (None: the executor has the whole plan and nothing is returned).
 
     Attributes:
         samples: one dict per recorded stance (the fields of the module docstring plus ``jump`` (), the
             stance's index in the plan).
     """
 
-    def __init__(self, terrain: Any, robot: Any) -> None:
+    def __init__(self, terrain: Any, robot: Any, plan: Sequence[Sequence[int]] | None = None) -> None:
         self.terrain, self.robot = terrain, robot
+        self.plan = None if plan is None else [tuple(int(i) for i in s) for s in plan]
         self.samples: list[dict[str, np.ndarray]] = []
 
-    def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> None:
-        if stance >= len(jumps) - 1:  # the last stance: no jump after it
+    def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
+        plan = jumps if self.plan is None else self.plan
+        if stance >= len(plan) - 1:  # the last stance: no jump after it
             return None
         sample = encode_sample(self.terrain, q, v, self.robot.foot_positions(q), self.terrain.goal)
-        index = np.array(target_stances(jumps, stance), dtype=np.int64).reshape(-1)
+        index = np.array(target_stances(plan, stance), dtype=np.int64).reshape(-1)
         rot, origin = _base(q)
         target = (np.asarray(self.terrain.stones, dtype=float)[index] - origin) @ rot
         sample.update(
             target=target.astype(np.float32), target_index=index, jump=np.array(stance, dtype=np.int32)
         )
         self.samples.append(sample)
-        return None
+        return None if self.plan is None else self.plan[stance + 1 : stance + 3]
