@@ -48,7 +48,7 @@ guide: $(STAMP)
 POLICY_RUN = OMP_NUM_THREADS=1 $(BIN)/python -m contactplan logger=none job.progress=false
 policies: $(STAMP)
 	$(POLICY_RUN) +experiment=stones_collect_multimod hydra.run.dir=outputs/collect/stones_multimod
-	$(POLICY_RUN) --multirun +experiment=stones_collect_multigoal job.n_maps=60 \
+	$(POLICY_RUN) --multirun +experiment=stones_collect_multigoal job.n_maps=60 job.reveal=all \
 	  hydra/launcher=joblib hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2 \
 	  hydra.sweep.dir=outputs/collect/stones_multigoal60
 	$(POLICY_RUN) +experiment=stones_train_mlp job.export=checkpoints/stones_mlp_multimod.pt

@@ -4,10 +4,9 @@
 # 52 224 of multigoal), split by map (a one-map dataset such as multimod: by perturbed run); the stones are
 # reshuffled in every batch; MSE of the 8 foot targets; AdamW.
 #   python -m contactplan +experiment=stones_train_mlp [job.dataset_dir=PATH] [job.export=FILE]
-# Sizes: batch 64, at most 300 epochs with early stopping (patience 40). Measured on the multimod dataset of
-# 500 samples (400 train / 100 val, split by run) on 2 shared CPU cores: it stopped after 142 epochs, 15 s
-# wall in all, val/error_mm 58: with the stones reshuffled an MLP cannot use them (it reads them by
-# position) and regresses the stances from the feet and goal alone.
+# Sizes: batch 64, at most 300 epochs with early stopping (patience 40). With the stones reshuffled an MLP
+# cannot use them (it reads them by position): it regresses the stances from the feet and goal alone.
+# Measured times and losses: the README ("Learning: contact plans for Solo12").
 defaults:
   - override /job: train
   - override /model@job.model: mlp

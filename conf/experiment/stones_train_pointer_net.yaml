@@ -4,10 +4,9 @@
 # by perturbed run); the stones are reshuffled in every batch (an LSTM over them depends on the order);
 # cross-entropy of the 8 pointers (teacher forcing), validation accuracies by greedy decoding; AdamW.
 #   python -m contactplan +experiment=stones_train_pointer_net [job.dataset_dir=PATH] [job.export=FILE]
-# Sizes: batch 64, at most 400 epochs with early stopping (patience 30). Measured on the multimod dataset of
-# 500 samples (400 train / 100 val, split by run) on 2 shared CPU cores: it stopped after 350 epochs, 140 s
-# of training; val/pointer_accuracy 0.745 and val/accuracy (all 8 right) 0.71 by greedy decoding, on the
+# Sizes: batch 64, at most 400 epochs with early stopping (patience 30). Validation accuracies are on the
 # validation batches' shuffled stone orders (the order the training saw; the stored grid order is not one).
+# Measured times and losses: the README ("Learning: contact plans for Solo12").
 defaults:
   - override /job: train
   - override /model@job.model: pointer_net

@@ -68,7 +68,7 @@ class StonesCollectJobConfig:
     foothold_offset: float = 0.015  # m (stone radius 0.044)
     # how the executor learns the plan: all (from the start) or two (the next two stances at each stance
     # start, as the policy planner gives them: the recorded states are those the policy meets)
-    reveal: str = "all"
+    reveal: str = "two"
     shard: int = 0  # this run does the units u with u % n_shards == shard
     n_shards: int = 1
     progress: bool = True
