@@ -58,6 +58,17 @@ def test_jumps_follow_the_search_rules_on_the_stones_left():
     assert not task.valid_jump(start, ahead)  # a stone removed since
 
 
+def _row_ahead():
+    """A full map, its task, the start stance, the stance one row ahead and that stance with FL and FR
+    swapped (legs crossed)."""
+    from contactplan.problems.stepping_stones.problem import SteppingStonesProblem
+
+    terrain = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
+    task = SteppingStonesProblem(n_removed=0).task(terrain)
+    ahead = tuple(i + 9 for i in terrain.start)
+    return terrain, task, terrain.start, ahead, (ahead[1], ahead[0], ahead[2], ahead[3])
+
+
 def _standing(terrain):
     """A stand-in robot with its feet on the start stones, and a level base 0.3 m up (q: pinocchio's
     free-flyer configuration, identity quaternion): the base frame is the world frame shifted up."""
@@ -74,14 +85,9 @@ def _standing(terrain):
 def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
     import torch
 
-    from contactplan.problems.stepping_stones.problem import SteppingStonesProblem
     from contactplan.searchers.policy import PolicyPlanner
 
-    terrain = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
-    task = SteppingStonesProblem(n_removed=0).task(terrain)
-    start = terrain.start
-    ahead = tuple(i + 9 for i in start)
-    crossed = (ahead[1], ahead[0], ahead[2], ahead[3])
+    terrain, task, start, ahead, crossed = _row_ahead()
 
     class TwoCandidates:  # row 0: crossed legs (exactly on the stones), row 1: valid with 5 mm of error
         def sample(self, batch, *, generator=None, steps=None):
@@ -112,14 +118,9 @@ def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
 def test_with_no_valid_candidate_the_planner_stays_or_takes_the_closest():
     import torch
 
-    from contactplan.problems.stepping_stones.problem import SteppingStonesProblem
     from contactplan.searchers.policy import PolicyPlanner
 
-    terrain = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
-    task = SteppingStonesProblem(n_removed=0).task(terrain)
-    start = terrain.start
-    ahead = tuple(i + 9 for i in start)
-    crossed = (ahead[1], ahead[0], ahead[2], ahead[3])
+    terrain, task, start, ahead, crossed = _row_ahead()
 
     class Crossed:  # every candidate crosses its legs
         def sample(self, batch, *, generator=None, steps=None):
