@@ -89,7 +89,7 @@ class DiffusionObjective(pl.LightningModule):
         t = torch.randint(0, steps, (b,), generator=generator, device="cpu").to(device)
         noise = torch.randn(x0.shape, generator=generator, device="cpu").to(device)
         noisy = model.noise_scheduler.add_noise(x0, noise, t)
-        eps = model.denoise(noisy, t, model.condition(batch))
+        eps = model.denoise(noisy, t, model.condition(batch), batch)
         return F.mse_loss(eps, noise)
 
     def training_step(self, batch: dict[str, Tensor], batch_idx: int) -> Tensor:

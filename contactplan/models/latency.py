@@ -44,7 +44,7 @@ def denoiser(model: Any, batch: dict[str, torch.Tensor], runtime: str) -> Denois
 
     class Step(torch.nn.Module):
         """``model.unet`` as a module of its own: the convolutions of one denoising step, given its FiLM
-        parameters (``x`` (B, 8, 3), ``films`` (B, F)) -> ε (B, 8, 3)."""
+        parameters (``x`` (B, 8, model.input_channels), ``films`` (B, F)) -> ε (B, 8, 3)."""
 
         def __init__(self) -> None:
             super().__init__()
@@ -58,7 +58,7 @@ def denoiser(model: Any, batch: dict[str, torch.Tensor], runtime: str) -> Denois
     with torch.no_grad():
         b = batch["stones"].shape[0]
         films = model.films(model.condition(batch), torch.zeros(b, dtype=torch.long))
-        noisy = torch.zeros(b, N_TARGETS, 3)
+        noisy = torch.zeros(b, N_TARGETS, model.input_channels)
         if runtime == "torchscript":
             traced = torch.jit.trace(step, (noisy, films), check_trace=False)
             return torch.jit.optimize_for_inference(torch.jit.freeze(traced))

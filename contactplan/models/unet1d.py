@@ -34,6 +34,10 @@ class UNet1DConfig:
         num_train_timesteps: T of the DDPM schedule.
         beta_schedule: diffusers' beta schedule name (``squaredcos_cap_v2``: the squared cosine).
         sampling_steps: DDIM steps of ``sample`` by default.
+        local_stones: k; with k > 0 each noisy target also gets its offsets to its k nearest available
+            stones as 3 k more input channels of the U-Net, so that the denoiser sees which stones lie where
+            it is heading and which are gone (0: the paper's U-Net, which sees the stones only through the
+            pooled conditioning attention).
         target_low, target_high: m, base frame; the box that maps each coordinate of a target to [-1, 1]
             (``job=train`` sets it from the training split with a margin; it travels in the checkpoint).
     """
@@ -47,12 +51,19 @@ class UNet1DConfig:
     num_train_timesteps: int = 50
     beta_schedule: str = "squaredcos_cap_v2"
     sampling_steps: int = 15
+    local_stones: int = 0
     target_low: tuple[float, ...] = (-0.6, -0.5, -0.45)
     target_high: tuple[float, ...] = (0.9, 0.5, 0.0)
 
     def __post_init__(self) -> None:
         check_widths(self, "widths", empty=False)
         counts(self, "kernel_size", "n_groups", "step_embed_dim", "num_train_timesteps", "sampling_steps")
+        ok = isinstance(self.local_stones, int) and not isinstance(self.local_stones, bool)
+        require(
+            ok and self.local_stones >= 0,
+            "local_stones",
+            f"must be an integer >= 0, got {self.local_stones!r}",
+        )
         require(self.kernel_size % 2 == 1, "kernel_size", f"must be odd, got {self.kernel_size}")
         bad = [w for w in self.widths if w % self.n_groups]
         why = f"must be multiples of n_groups ({self.n_groups}), got {list(self.widths)}"

@@ -79,6 +79,9 @@ class UNet1D(nn.Module):
     channel costs 3 584 parameters in the FiLM layers), which leaves 68 for the attention; a one-head
     attention of width 3 has 48, and we found no part the paper names that adds the other 20.
 
+    With ``local_stones`` = k > 0 (not the paper's), the U-Net's input is the noisy targets and, per target,
+    its offsets to its k nearest available stones (:meth:`unet_input`): 3 + 3 k channels.
+
     Inputs (batch dict, positions in m, base frame): ``stones`` (B, N, 3), any N; ``stone_mask`` (B, N)
     bool (True: available); ``state`` (B, 18); ``goal`` (B, 12); ``noisy`` (B, 8, 3) the noised,
     normalised targets; ``timestep`` (B,) long in [0, T).
@@ -96,7 +99,9 @@ class UNet1D(nn.Module):
             SinusoidalPosEmb(d), nn.Linear(d, 4 * d), nn.Mish(), nn.Linear(4 * d, d)
         )
         cond_dim = d + 3 * QUERY_TOKENS
-        dims = [3, *c.widths]
+        #: channels of the U-Net's input (:meth:`unet_input`)
+        self.input_channels = 3 + 3 * c.local_stones
+        dims = [self.input_channels, *c.widths]
         levels = list(zip(dims[:-1], dims[1:], strict=True))
         k, g, p = c.kernel_size, c.n_groups, c.dropout
         self.down = nn.ModuleList()
@@ -184,11 +189,11 @@ class UNet1D(nn.Module):
         and ``timestep`` (…,) long."""
         return self.film(torch.cat([cond, self.step_encoder(timestep)], dim=-1))
 
-    def unet(self, noisy: Tensor, films: Tensor) -> Tensor:
-        """ε (B, 8, 3) of ``noisy`` (B, 8, 3) normalised targets given the blocks' FiLM parameters ``films``
-        (B, Σ 2 c_out) (:meth:`films`)."""
+    def unet(self, inputs: Tensor, films: Tensor) -> Tensor:
+        """ε (B, 8, 3) given the U-Net's ``inputs`` (B, 8, :attr:`input_channels`) (:meth:`unet_input`) and
+        the blocks' FiLM parameters ``films`` (B, Σ 2 c_out) (:meth:`films`)."""
         film = iter(films.split(self.film_sizes, dim=-1))
-        x = noisy.transpose(1, 2)
+        x = inputs.transpose(1, 2)
         skips = []
         for first, second, down in self.down:
             x = second(first(x, next(film)), next(film))
@@ -201,12 +206,37 @@ class UNet1D(nn.Module):
             x = up(second(first(x, next(film)), next(film)))
         return self.final(x).transpose(1, 2)
 
-    def denoise(self, noisy: Tensor, timestep: Tensor, cond: Tensor) -> Tensor:
-        """ε (B, 8, 3) of ``noisy`` (B, 8, 3) normalised targets at ``timestep`` (B,), ``cond`` (B, 30)."""
-        return self.unet(noisy, self.films(cond, timestep))
+    def unet_input(self, noisy: Tensor, batch: dict[str, Tensor] | None = None) -> Tensor:
+        """The U-Net's input (B, 8, :attr:`input_channels`) for ``noisy`` (B, 8, 3) normalised targets: with
+        ``local_stones`` = k > 0, each target followed by the offsets from it (unnormalised: m, base frame)
+        to its k nearest available stones of ``batch`` (nearest first), each offset scaled as the targets
+        are (2 / (high - low) per coordinate); an offset to no stone (fewer than k available) is zero."""
+        k = self.config.local_stones
+        if k == 0:
+            return noisy
+        if batch is None:
+            raise ValueError(f"local_stones = {k}: the U-Net's input needs the batch's stones and stone_mask")
+        stones, mask = batch["stones"], batch["stone_mask"].bool()
+        point = self.unnormalise(noisy)
+        offsets = stones.unsqueeze(1) - point.unsqueeze(2)  # (B, 8, N, 3)
+        distance = offsets.square().sum(-1).masked_fill(~mask.unsqueeze(1), float("inf"))
+        if distance.shape[-1] < k:  # fewer stones than k: pad with none
+            distance = nn.functional.pad(distance, (0, k - distance.shape[-1]), value=float("inf"))
+            offsets = nn.functional.pad(offsets, (0, 0, 0, k - offsets.shape[2]))
+        nearest, index = distance.topk(k, dim=-1, largest=False)
+        picked = offsets.gather(2, index.unsqueeze(-1).expand(-1, -1, -1, 3))
+        picked = picked.masked_fill(torch.isinf(nearest).unsqueeze(-1), 0.0) * (2.0 / (self.high - self.low))
+        return torch.cat([noisy, picked.flatten(2)], dim=-1)
+
+    def denoise(
+        self, noisy: Tensor, timestep: Tensor, cond: Tensor, batch: dict[str, Tensor] | None = None
+    ) -> Tensor:
+        """ε (B, 8, 3) of ``noisy`` (B, 8, 3) normalised targets at ``timestep`` (B,), ``cond`` (B, 30);
+        ``batch``: the stones of :meth:`unet_input` (needed with ``local_stones`` > 0)."""
+        return self.unet(self.unet_input(noisy, batch), self.films(cond, timestep))
 
     def forward(self, batch: dict[str, Tensor]) -> dict[str, Tensor]:
-        return {"eps": self.denoise(batch["noisy"], batch["timestep"], self.condition(batch))}
+        return {"eps": self.denoise(batch["noisy"], batch["timestep"], self.condition(batch), batch)}
 
     # ------------------------------------------------------------------ sampling
 
@@ -242,7 +272,8 @@ class UNet1D(nn.Module):
         coefficients precomputed from its ``alphas_cumprod`` (:meth:`ddim_coefficients`): the same numbers
         without the scheduler's per-step Python. The attention conditioning and the FiLM parameters of all
         steps are computed once per call (one batched pass over the FiLM layers), so that a step runs the
-        convolutions only. ``unet``: a replacement of :meth:`unet` with its signature (e.g.
+        convolutions only (and, with ``local_stones``, the nearest-stone search of :meth:`unet_input`).
+        ``unet``: a replacement of :meth:`unet` with its signature (e.g.
         :func:`~contactplan.models.latency.denoiser`). Deterministic given ``generator`` (the initial
         noise).
         """
@@ -257,7 +288,7 @@ class UNet1D(nn.Module):
         fn = unet or self.unet
         x = torch.randn((b, N_TARGETS, 3), generator=generator, dtype=stones.dtype, device=stones.device)
         for i, (at, ap) in enumerate(zip(a_t.tolist(), a_prev.tolist(), strict=True)):
-            eps = fn(x, films[i])
+            eps = fn(self.unet_input(x, batch), films[i])
             x0 = ((x - math.sqrt(1.0 - at) * eps) / math.sqrt(at)).clamp(-1.0, 1.0)
             x = math.sqrt(ap) * x0 + math.sqrt(1.0 - ap) * eps
         return {"targets": self.unnormalise(x)}

@@ -47,6 +47,7 @@ OTHER_COUNTS = [
     ("mlp", {"n_stones": 9, "widths": [16]}, 1_336),
     ("pointer_net", {"hidden": 16, "embed_widths": [16]}, 8_596),
     ("unet1d", {"widths": [32, 64, 128]}, 725_779),  # the reference code's widths
+    ("unet1d", {"local_stones": 3}, 2_641_491),  # 9 more input channels: 9 x 64 x (3 + 1) weights
 ]
 
 # Masked logits: the output key and the batch mask that sets -inf where it is False (broadcast over the

@@ -131,11 +131,44 @@ def test_ddim_sampling_equals_diffusers_scheduler_steps():
         torch.testing.assert_close(got, model.unnormalise(x), atol=1e-5, rtol=1e-5)
 
 
+def test_local_stones_are_the_offsets_to_the_nearest_available_stones():
+    model = _model("unet1d", widths=[16, 32], n_groups=4, local_stones=2)
+    low, high = torch.tensor(model.config.target_low), torch.tensor(model.config.target_high)
+    stones = torch.tensor([[[0.30, 0.0, -0.2], [0.10, 0.0, -0.2], [0.20, 0.05, -0.2], [0.5, 0.3, -0.2]]])
+    point = torch.tensor([0.21, 0.0, -0.2])
+    noisy = model.normalise(point).expand(1, 8, 3)
+    batch = {"stones": stones, "stone_mask": torch.tensor([[True, True, False, True]])}
+    x = model.unet_input(noisy, batch)
+    assert x.shape == (1, 8, 3 + 6) == (1, 8, model.input_channels)
+    torch.testing.assert_close(x[..., :3], noisy)
+    scale = 2.0 / (high - low)
+    # stone 2 is the nearest but removed: stone 0 (0.09 m away), then stone 1 (0.11 m), for every target
+    expected = torch.cat([(stones[0, 0] - point) * scale, (stones[0, 1] - point) * scale])
+    torch.testing.assert_close(x[0, :, 3:], expected.expand(8, 6))
+    # fewer available stones than k: the missing offsets are zero
+    one = {**batch, "stone_mask": torch.tensor([[False, True, False, False]])}
+    x = model.unet_input(noisy, one)
+    torch.testing.assert_close(x[0, 0, 3:6], (stones[0, 1] - point) * scale)
+    assert torch.equal(x[0, 0, 6:], torch.zeros(3))
+    with pytest.raises(ValueError, match="local_stones = 2"):
+        model.unet_input(noisy)
+    # a removed stone's position changes nothing; an available one's does
+    full = model.example_batch(2, generator=torch.Generator().manual_seed(0))
+    with torch.no_grad():
+        eps = model(full)["eps"]
+        assert torch.equal(model(_moved(full, 1, _a_stone(full, 1, False)))["eps"], eps)
+    from contactplan.config import ConfigError
+
+    with pytest.raises(ConfigError, match="local_stones"):
+        _model("unet1d", local_stones=-1)
+
+
+@pytest.mark.parametrize("local_stones", [0, 2])
 @pytest.mark.parametrize("runtime", ["torchscript", "onnxruntime"])
-def test_each_denoiser_runtime_gives_the_eager_samples(runtime):
+def test_each_denoiser_runtime_gives_the_eager_samples(runtime, local_stones):
     from contactplan.models.latency import denoiser, measure_latency
 
-    model = _model("unet1d", widths=[16, 32], n_groups=4)
+    model = _model("unet1d", widths=[16, 32], n_groups=4, local_stones=local_stones)
     for p in model.parameters():  # the zero-initialised last layer would make every step the same
         p.data.normal_(0.0, 0.1)
     batch = _batch(model, b=2)
