@@ -193,6 +193,7 @@ class JumpMPCExecutor:
         self.flight_momentum_gain = cfg.flight_momentum_gain
         self.flight_spin_gain = cfg.flight_spin_gain
         self._loaded_terrain: Any = None
+        self._scene_removed: set[int] = set()  # the removed stones of the scene loaded
 
     def run(
         self,
@@ -214,6 +215,7 @@ class JumpMPCExecutor:
                 ends at its last stance) or the stances that replace ``jumps[s + 1:]`` (a policy that plans
                 the next jumps as the robot moves; an empty list ends the plan at stance s). The references
                 of the gait, the MPC and the whole-body controller follow the new plan from that step on.
+                Stones that the hook adds to ``terrain.removed`` leave the simulated scene at once.
             perturbation: offsets of the initial base state and of the contact points on their stones (see
                 :class:`Perturbation`); None: none.
             goal: the stones of the success test (None: the plan's last stance, as ``on_stance`` leaves it).
@@ -223,7 +225,7 @@ class JumpMPCExecutor:
         wall0 = time.perf_counter()
         robot, sim, gait = self.robot, self.simulator, self.gait
         jumps = [tuple(int(i) for i in stance) for stance in jumps]
-        if self._loaded_terrain is not terrain:
+        if self._loaded_terrain is not terrain or self._scene_removed != {int(i) for i in terrain.removed}:
             sim.load(
                 robot,
                 stones=terrain.stones,
@@ -232,6 +234,7 @@ class JumpMPCExecutor:
                 removed=terrain.removed,
             )
             self._loaded_terrain = terrain
+            self._scene_removed = {int(i) for i in terrain.removed}
         offsets = None if perturbation is None else perturbation.foothold_offsets
         footholds = _footholds(terrain, jumps, offsets)  # (S, 4, 3) contact points on stone tops
         fixed_goal = None if goal is None else tuple(int(i) for i in goal)
@@ -291,6 +294,10 @@ class JumpMPCExecutor:
             if decide and step % period_steps == 0 and stance_now < len(jumps):
                 t0 = time.perf_counter()
                 ahead = on_stance(stance_now, q, v, list(jumps))
+                vanished = {int(i) for i in terrain.removed} - self._scene_removed
+                if vanished:  # the hook removed stones: they leave the scene
+                    sim.remove_stones(sorted(vanished))
+                    self._scene_removed |= vanished
                 if ahead is not None:
                     jumps = jumps[: stance_now + 1] + [tuple(int(i) for i in st) for st in ahead]
                     footholds = _footholds(terrain, jumps, offsets)  # stance i keeps offset i

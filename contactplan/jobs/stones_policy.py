@@ -46,8 +46,8 @@ class StonesPolicyJobConfig:
     farthest from its start) replayed ``runs`` times: successes and distinct plans.
     ``dynamic_env``: ``dynamic_maps`` maps with a diagonal goal that MCTS solves, ``dynamic_trials`` runs
     each; before every jump ``removed_per_jump`` stones of MCTS's plan (not under the feet, not the goal)
-    are removed: masked for the policy and never a foothold after (a foot on one is off the stones); the
-    stone stays in the simulator as an obstacle.
+    are removed: they vanish from the simulated scene, are masked for the policy and are never a foothold
+    after (a foot on one is off the stones).
     ``policy_latency``: per step count of ``sampling_steps``, the p50 / p95 time of one policy call (batch
     1, one torch thread) over ``latency_repeats`` calls on recorded inputs, eager and TorchScript, and
     success on ``latency_goals`` of the static unseen goals.
@@ -391,8 +391,8 @@ def _static_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[li
 class StoneRemover:
     """An ``on_stance`` hook around a policy's: before each policy call it removes ``k`` stones drawn from
     ``candidates`` that are still available and not under the current stance (the terrain's ``removed``
-    grows in place, so the policy's mask, the projection and the success test see it), then asks the
-    policy."""
+    grows in place, so the policy's mask, the projection, the success test and the simulated scene
+    see it), then asks the policy."""
 
     def __init__(self, planner: Any, terrain: Any, candidates: set, k: int, rng: np.random.Generator) -> None:
         self.planner, self.terrain, self.k, self.rng = planner, terrain, k, rng
@@ -453,9 +453,7 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
                     max_calls=job.max_calls,
                     candidates=job.candidates,
                     valid_jump=live.valid_jump,  # on the stones left
-                    # the legs' clearance on the map before the removals: a removed stone stays in the
-                    # simulator as an obstacle
-                    legs_ok=pcomp.searcher.legs_check(task, task.terrain),
+                    legs_ok=pcomp.searcher.legs_check(task, terrain),  # among the stones left
                     on_invalid=pcomp.searcher.cfg.on_invalid,
                     next_stances=live.next_stances if job.projection == "stance" else None,
                     denoiser=pcomp.searcher.denoiser,

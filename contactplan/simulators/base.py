@@ -63,6 +63,12 @@ class Simulator(Protocol):
         """
         ...
 
+    def remove_stones(self, stones: Sequence[int]) -> None:
+        """Take the stones ``stones`` (indices of ``load``'s ``stones``) out of the scene while it runs, the
+        robot's state and the time unchanged: they no longer collide nor show (a stone that vanishes, as in
+        the paper's dynamic environments). Stones already out are ignored."""
+        ...
+
     def reset(self, q: np.ndarray, v: np.ndarray) -> None:
         """Set the robot's state, (19,) and (18,) in pinocchio conventions, and the time to 0."""
         ...
@@ -120,11 +126,17 @@ def check_scene(
         raise ValueError(f"heights must be ({len(xy)},) positive stone heights (m), got {np.shape(heights)}")
     if not np.isfinite(radius) or radius <= 0:
         raise ValueError(f"radius must be > 0 (m), got {radius!r}")
-    drop = {int(i) for i in removed}
-    if any(i < 0 or i >= len(xy) for i in drop):
-        raise ValueError(f"removed must hold stone indices in 0..{len(xy) - 1}, got {sorted(drop)}")
+    drop = check_stone_indices(removed, len(xy))
     kept = [i for i in range(len(xy)) if i not in drop]
     return xy[:, :2], h, float(radius), kept
+
+
+def check_stone_indices(stones: Sequence[int], n: int, name: str = "removed") -> set[int]:
+    """``stones`` as a set of indices of a scene of ``n`` stones; ValueError naming ``name`` otherwise."""
+    drop = {int(i) for i in stones}
+    if any(i < 0 or i >= n for i in drop):
+        raise ValueError(f"{name} must hold stone indices in 0..{n - 1}, got {sorted(drop)}")
+    return drop
 
 
 def check_state(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -15,7 +15,7 @@ import numpy as np
 from contactplan.config import configure, one_of, positive, require
 from contactplan.geometry import unit_quat_matrix
 from contactplan.registry import SIMULATORS
-from contactplan.simulators.base import Contact, check_scene, check_state, check_torque
+from contactplan.simulators.base import Contact, check_scene, check_state, check_stone_indices, check_torque
 from contactplan.simulators.offscreen import OFFSCREEN_SIZE, MuJoCoOffscreen
 
 if TYPE_CHECKING:
@@ -159,6 +159,7 @@ class MuJoCoSimulator(MuJoCoOffscreen):
         self._foot_of_body = {self._link_body[name]: k for k, name in enumerate(robot.FOOT_LINKS)}
         self._floor_geom = m.geom("floor").id
         self._stone_of_geom = {m.geom(f"stone_{i}").id: i for i in kept}
+        self._n_stones = len(xy)
         self._force = np.zeros(6)
         # Index maps of state() (MuJoCo's free-joint quaternion is w first) and contacts().
         r, rv = self._root_q, self._root_v
@@ -169,6 +170,19 @@ class MuJoCoSimulator(MuJoCoOffscreen):
         self._geom_scene = {self._floor_geom: ("floor", None)}
         self._geom_scene.update({g: ("stone", i) for g, i in self._stone_of_geom.items()})
         self.reset(robot.standing_configuration(), np.zeros(18))
+
+    def remove_stones(self, stones: Sequence[int]) -> None:
+        """Take ``stones`` out of the scene (see ``Simulator.remove_stones``): their geoms stop colliding and
+        are hidden (a compiled model keeps its geoms)."""
+        self._require()
+        gone = check_stone_indices(stones, self._n_stones)
+        m = self.model
+        for g, i in list(self._stone_of_geom.items()):
+            if i in gone:
+                m.geom_conaffinity[g] = 0
+                m.geom_rgba[g, 3] = 0.0
+                del self._stone_of_geom[g]
+                del self._geom_scene[g]
 
     def _require(self) -> Any:
         if self.model is None or self.robot is None:

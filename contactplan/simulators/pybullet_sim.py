@@ -16,7 +16,7 @@ import numpy as np
 from contactplan.config import at_least, configure, positive, require
 from contactplan.geometry import unit_quat_matrix
 from contactplan.registry import SIMULATORS
-from contactplan.simulators.base import Contact, check_scene, check_state, check_torque
+from contactplan.simulators.base import Contact, check_scene, check_state, check_stone_indices, check_torque
 from contactplan.simulators.offscreen import PyBulletOffscreen
 
 if TYPE_CHECKING:
@@ -129,24 +129,10 @@ class PyBulletSimulator(PyBulletOffscreen):
         # The stones in static bodies of up to 16 cylinders each (PyBullet's largest compound shape): one
         # body per stone made the collision broadphase a third of every step on the 81-stone map. A
         # contact names its stone by the nearest centre among its body's cylinders.
+        self._scene = (xy, h, radius)
         self._stones_of_body: dict[int, list[tuple[int, float, float]]] = {}
         for first in range(0, len(kept), _COMPOUND_MAX):
-            chunk = kept[first : first + _COMPOUND_MAX]
-            n = len(chunk)
-            frames = [(float(xy[i, 0]), float(xy[i, 1]), float(h[i]) / 2) for i in chunk]
-            lengths = [float(h[i]) for i in chunk]
-            shape = p.createCollisionShapeArray(
-                [pybullet.GEOM_CYLINDER] * n,
-                radii=[radius] * n,
-                lengths=lengths,
-                collisionFramePositions=frames,
-            )
-            visual = p.createVisualShapeArray(
-                [pybullet.GEOM_CYLINDER] * n, radii=[radius] * n, lengths=lengths, visualFramePositions=frames
-            )
-            body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, baseVisualShapeIndex=visual)
-            p.changeVisualShape(body, -1, rgbaColor=(0.6, 0.6, 0.6, 1.0))
-            self._stones_of_body[body] = [(i, f[0], f[1]) for i, f in zip(chunk, frames, strict=True)]
+            self._add_stone_body(kept[first : first + _COMPOUND_MAX])
 
         # loadURDF reads a file: write the simulation URDF (absolute mesh paths) to a temporary one.
         fd, path = tempfile.mkstemp(suffix=".urdf", prefix="solo12_")
@@ -186,8 +172,7 @@ class PyBulletSimulator(PyBulletOffscreen):
                 angularDamping=0.0,
                 jointDamping=0.0,
             )
-        for body in (self._floor, *self._stones_of_body):
-            p.changeDynamics(body, -1, lateralFriction=self.friction, restitution=self.restitution)
+        p.changeDynamics(self._floor, -1, lateralFriction=self.friction, restitution=self.restitution)
         # Torque control: the default velocity motors (max force 0) would otherwise hold the joints.
         p.setJointMotorControlArray(
             rid, self._joints, pybullet.VELOCITY_CONTROL, forces=[0.0] * len(self._joints)
@@ -196,6 +181,38 @@ class PyBulletSimulator(PyBulletOffscreen):
         self._base_inertial = (tuple(dyn[3]), tuple(dyn[4]))  # inertial frame in the base link frame
         self._base_inertial_inv = p.invertTransform(*self._base_inertial)
         self.reset(q0, np.zeros(18))
+
+    def _add_stone_body(self, stones: Sequence[int]) -> None:
+        """One static body of the cylinders of ``stones`` (at most ``_COMPOUND_MAX``)."""
+        p, pybullet = self._client, self._pb
+        xy, h, radius = self._scene
+        n = len(stones)
+        frames = [(float(xy[i, 0]), float(xy[i, 1]), float(h[i]) / 2) for i in stones]
+        lengths = [float(h[i]) for i in stones]
+        shape = p.createCollisionShapeArray(
+            [pybullet.GEOM_CYLINDER] * n, radii=[radius] * n, lengths=lengths, collisionFramePositions=frames
+        )
+        visual = p.createVisualShapeArray(
+            [pybullet.GEOM_CYLINDER] * n, radii=[radius] * n, lengths=lengths, visualFramePositions=frames
+        )
+        body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, baseVisualShapeIndex=visual)
+        p.changeVisualShape(body, -1, rgbaColor=(0.6, 0.6, 0.6, 1.0))
+        p.changeDynamics(body, -1, lateralFriction=self.friction, restitution=self.restitution)
+        self._stones_of_body[body] = [(i, f[0], f[1]) for i, f in zip(stones, frames, strict=True)]
+
+    def remove_stones(self, stones: Sequence[int]) -> None:
+        """Take ``stones`` out of the scene (see ``Simulator.remove_stones``): each static body that holds
+        one is rebuilt from its other cylinders."""
+        self._require()
+        gone = check_stone_indices(stones, len(self._scene[0]))
+        for body, members in list(self._stones_of_body.items()):
+            if gone.isdisjoint(i for i, _, _ in members):
+                continue
+            self._client.removeBody(body)
+            del self._stones_of_body[body]
+            rest = [i for i, _, _ in members if i not in gone]
+            if rest:
+                self._add_stone_body(rest)
 
     def _require(self) -> Any:
         if self._client is None or self.robot is None:

@@ -90,6 +90,33 @@ def test_a_policy_that_never_reaches_the_goal_stops_at_its_call_limit(robot: Sol
         simulator.close()
 
 
+@pytest.mark.parametrize("backend", ["pybullet", "mujoco"])
+def test_stones_a_hook_removes_leave_the_simulated_scene(backend: str, robot: Solo12) -> None:
+    """A hook that removes the four stones under the feet at the start of stance 1 (as the dynamic
+    environments remove stones): the run stops on a foot off its stone, and the stones are gone from the
+    simulator too: the feet then sink below the stones' tops."""
+    simulator = SIMULATORS.build(composed_option("simulator", backend))
+    try:
+        check = CHECKERS.build(composed_option("checker", "physics"), robot=robot, simulator=simulator)
+        base = generate_terrain(rng=np.random.default_rng(0), n_removed=0)
+        terrain = terrain_with_goal(base, tuple(i + ROW for i in base.start))
+        start = tuple(terrain.start)
+
+        def remove_start(stance, q, v, jumps):
+            if stance == 1:
+                terrain.removed = np.union1d(terrain.removed, start).astype(int)
+            return None
+
+        result = check.executor.run(terrain, [start, start, start], CentroidalADMM(), on_stance=remove_start)
+        assert not result.success and result.reason == "foot off its stone", result.reason
+        for _ in range(200):
+            simulator.step(np.zeros(12))
+        feet = robot.foot_positions(simulator.state()[0])
+        assert (feet[:, 2] < terrain.heights[list(start)] - 0.03).all(), feet[:, 2]
+    finally:
+        simulator.close()
+
+
 def test_the_policy_searcher_config_names_a_missing_checkpoint(tmp_path: Path) -> None:
     from contactplan.learning.checkpoint import CheckpointError
     from contactplan.searchers.policy import PolicySearch

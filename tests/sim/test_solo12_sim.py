@@ -179,6 +179,33 @@ def test_render_gives_an_rgb_image_or_none(sim: Simulator, robot: Solo12) -> Non
         assert image.std() > 1.0  # not a blank frame
 
 
+def test_a_removed_stone_leaves_the_scene_while_it_runs(sim: Simulator, robot: Solo12) -> None:
+    """The whole-body controller holds Solo12 on four stones; at 0.2 s stone 3 (under HR) vanishes: the
+    HR foot falls below the stone's top, no contact names stone 3 again, the other stones still carry
+    their feet, and the time and state go on (no reset)."""
+    wbc = WholeBodyController(robot=robot)
+    q0 = _on_stones(robot)
+    sim.reset(q0, np.zeros(18))
+    wbc.reset(q0)
+    forces = np.tile([0.0, 0.0, robot.mass * 9.81 / 4], (4, 1))
+    touched_after = set()
+    for i in range(400):
+        if i == 200:
+            sim.remove_stones([3])
+            sim.remove_stones([3])  # already out: ignored
+            assert sim.time == pytest.approx(0.2)
+        q, v = sim.state()
+        sim.step(wbc.torques(q, v, com=robot.com(q0), feet=STONES, contact=np.ones(4, bool), forces=forces))
+        if i > 200:
+            touched_after |= {(c.foot, c.stone) for c in sim.contacts() if c.body == "stone"}
+    feet = robot.foot_positions(sim.state()[0])
+    assert feet[3, 2] < STONES[3, 2] - 0.02
+    assert all(stone != 3 for _, stone in touched_after)
+    assert {(0, 0), (1, 1)} <= touched_after
+    with pytest.raises(ValueError, match="must hold stone indices"):
+        sim.remove_stones([4])
+
+
 def test_two_pybullet_simulators_coexist(robot: Solo12) -> None:
     a, b = _build("pybullet"), _build("pybullet")
     for sim in (a, b):
