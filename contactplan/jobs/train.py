@@ -96,6 +96,9 @@ class TrainJobConfig:
     objective: str | None = None  # the metric a sweep optimises (returned by the run)
     # the locomotion policies' losses (stance_regression, pointer, diffusion)
     shuffle_stones: bool = True  # a new random order of the stones in every training batch
+    # the probability that a training batch masks each stone the demonstration does not need (not a target
+    # stone, not under a foot, not a goal stone: learning/stones_datamodule.drop_stones); 0: none (the paper)
+    stone_dropout: float = 0.0
     warmup_steps: int = 100  # diffusion: linear warm-up of the learning rate, then a cosine to 0
     ema_decay: float = 0.995  # diffusion: the EMA's beta
     target_margin: float = 0.02  # diffusion: m added on each side of the training targets' range
@@ -132,6 +135,11 @@ class TrainJobConfig:
             f"must be -1 or >= 1, got {self.max_steps!r}",
         )
         positive(self, "lr")
+        require(
+            0.0 <= self.stone_dropout < 1.0,
+            "stone_dropout",
+            f"must be in [0, 1), got {self.stone_dropout!r}",
+        )
         at_least(self, 0, "weight_decay", "value_weight", "num_workers", "warmup_steps", "target_margin")
         require(0.0 < self.ema_decay < 1.0, "ema_decay", f"must be in (0, 1), got {self.ema_decay!r}")
         v = self.limit_val_batches
@@ -456,6 +464,7 @@ def _train_stones(
         batch_size=job.batch_size,
         seed=seed,
         shuffle_stones=job.shuffle_stones,
+        stone_dropout=job.stone_dropout,
     )
     data.setup("fit")
     node = job.model if isinstance(job.model, dict) else OmegaConf.to_container(job.model, resolve=True)
@@ -528,6 +537,7 @@ def _train_stones(
         "val_groups": data.val_groups,
         "n_stones": data.n_stones,
         "shuffle_stones": job.shuffle_stones,
+        "stone_dropout": job.stone_dropout,
         "target_range": target_range,
         "ema": exported is not model,
         "seed": seed,

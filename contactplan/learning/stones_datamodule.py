@@ -18,7 +18,7 @@ from contactplan.learning.shards import ShardDataset
 
 log = logging.getLogger(__name__)
 
-__all__ = ["STONES_FIELDS", "StoneBatches", "StonesDataModule", "permute_stones"]
+__all__ = ["STONES_FIELDS", "StoneBatches", "StonesDataModule", "drop_stones", "permute_stones"]
 
 #: The fields a locomotion model or its loss reads, and their torch dtypes (``map`` etc. are left out).
 STONES_FIELDS: dict[str, torch.dtype] = {
@@ -46,6 +46,32 @@ def permute_stones(batch: dict[str, Tensor], perm: Tensor) -> dict[str, Tensor]:
     return out
 
 
+#: A stone this close (m, 3-D, base frame) to a foot's contact point or to a goal stone is never dropped
+#: by :func:`drop_stones` (a stone's radius plus the demonstrations' 1.5 cm contact perturbation, rounded).
+KEEP_RADIUS = 0.06
+
+
+def drop_stones(batch: dict[str, Tensor], p: float, generator: torch.Generator) -> dict[str, Tensor]:
+    """``batch`` with each available stone masked out with probability ``p``, but for the stones that the
+    demonstration needs: the target stones (``target_index``) and those within :data:`KEEP_RADIUS` of a
+    foot (``state[:, :12]``) or of a goal stone (``goal``).
+
+    An augmentation of the stepping-stone demonstrations: the next two stances stay a valid plan on the
+    reduced map (no foothold of theirs is taken and a stone removed is one obstacle fewer), and the policy
+    learns that the stones it does not step on can be missing, as they are in unseen maps and in the
+    dynamic environments. Positions are unchanged (a masked stone is ignored by every model)."""
+    stones = batch["stones"]
+    b, n, _ = stones.shape
+    needed = torch.zeros((b, n), dtype=torch.bool)
+    needed.scatter_(1, batch["target_index"].reshape(b, -1), True)
+    anchors = torch.cat([batch["state"][:, :12].reshape(b, 4, 3), batch["goal"].reshape(b, 4, 3)], dim=1)
+    near = torch.cdist(stones, anchors).min(dim=-1).values < KEEP_RADIUS  # (B, N)
+    drop = (torch.rand((b, n), generator=generator) < p) & ~needed & ~near
+    out = dict(batch)
+    out["stone_mask"] = batch["stone_mask"] & ~drop
+    return out
+
+
 class StoneBatches(IterableDataset):
     """Batches (dicts) of a :class:`TensorRows`, each with one random permutation of its stones.
 
@@ -57,6 +83,7 @@ class StoneBatches(IterableDataset):
         shuffle_stones: permute the N axis of each batch (:func:`permute_stones`).
         fixed: restart the generator at every pass (the same batches every epoch: validation); else it runs
             on, so that each epoch has new orders (deterministic for a seed).
+        stone_dropout: the probability of :func:`drop_stones` per stone (0: none).
     """
 
     def __init__(
@@ -68,10 +95,12 @@ class StoneBatches(IterableDataset):
         shuffle_rows: bool,
         shuffle_stones: bool,
         fixed: bool,
+        stone_dropout: float = 0.0,
     ) -> None:
         super().__init__()
         self.rows, self.batch_size, self.seed = rows, int(batch_size), int(seed)
         self.shuffle_rows, self.shuffle_stones, self.fixed = shuffle_rows, shuffle_stones, fixed
+        self.stone_dropout = float(stone_dropout)
         self.generator = torch.Generator().manual_seed(self.seed)
 
     def __len__(self) -> int:
@@ -86,6 +115,8 @@ class StoneBatches(IterableDataset):
             batch = self.rows[order[start : start + self.batch_size]]
             if self.shuffle_stones:
                 batch = permute_stones(batch, torch.randperm(n_stones, generator=g))
+            if self.stone_dropout > 0.0:
+                batch = drop_stones(batch, self.stone_dropout, g)
             yield batch
 
 
@@ -106,6 +137,7 @@ class StonesDataModule(pl.LightningDataModule):
         seed: the split's and the shuffling's seed.
         shuffle_stones: permute the stones (training: each batch anew; validation: fixed).
         shards: the shard names to use (default: all).
+        stone_dropout: :func:`drop_stones`'s probability in the training batches (validation: none).
     """
 
     def __init__(
@@ -117,15 +149,19 @@ class StonesDataModule(pl.LightningDataModule):
         seed: int = 0,
         shuffle_stones: bool = True,
         shards: Sequence[str] | None = None,
+        stone_dropout: float = 0.0,
     ) -> None:
         super().__init__()
         if batch_size < 1:
             raise ValueError(f"batch_size must be >= 1, got {batch_size!r}")
+        if not 0.0 <= stone_dropout < 1.0:
+            raise ValueError(f"stone_dropout must be in [0, 1), got {stone_dropout!r}")
         self.root = Path(root)
         self.val_fraction = float(val_fraction)
         self.batch_size = int(batch_size)
         self.seed = int(seed)
         self.shuffle_stones = bool(shuffle_stones)
+        self.stone_dropout = float(stone_dropout)
         self.shard_names = None if shards is None else list(shards)
         self.split_by = "map"
         self.train_groups: list[str] = []
@@ -198,6 +234,7 @@ class StonesDataModule(pl.LightningDataModule):
                 shuffle_rows=True,
                 shuffle_stones=self.shuffle_stones,
                 fixed=False,
+                stone_dropout=self.stone_dropout,
             )
         return DataLoader(self._train_batches, batch_size=None)
 

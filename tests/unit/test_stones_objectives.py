@@ -78,6 +78,31 @@ def test_training_batches_reshuffle_the_stones_and_keep_the_targets(dataset: Pat
     assert torch.equal(batch["stones"], plain.val_set.tensors["stones"][:16])
 
 
+def test_stone_dropout_masks_only_the_stones_the_demonstration_does_not_need(dataset: Path):
+    from contactplan.learning.stones_datamodule import KEEP_RADIUS
+
+    data = _module(dataset, batch_size=64, seed=2, stone_dropout=0.5)
+    dropped = kept_free = 0
+    for batch in data.train_dataloader():
+        original = batch["stone_mask"]
+        assert _points_at_targets(batch)  # the target stones stay available
+        anchors = torch.cat([batch["state"][:, :12].reshape(-1, 4, 3), batch["goal"].reshape(-1, 4, 3)], 1)
+        near = torch.cdist(batch["stones"], anchors).min(-1).values < KEEP_RADIUS
+        assert batch["stone_mask"][near].all()  # the feet's and the goal's stones (never masked in the data)
+        free = ~near
+        free.scatter_(1, batch["target_index"], False)
+        dropped += int((~original & free).sum())
+        kept_free += int((original & free).sum())
+    # about half the free stones of the data (a few masked in the data already) are dropped
+    assert 0.4 < dropped / (dropped + kept_free) < 0.65
+    # validation batches are never augmented
+    val = next(iter(data.val_dataloader()))
+    plain = next(iter(_module(dataset, batch_size=64, seed=2).val_dataloader()))
+    assert torch.equal(val["stone_mask"], plain["stone_mask"])
+    with pytest.raises(ValueError, match="stone_dropout"):
+        _module(dataset, stone_dropout=1.0)
+
+
 def test_a_dataset_of_one_map_is_split_by_run(tmp_path: Path):
     data = _module(write_stones(tmp_path, maps=1, samples=40), val_fraction=0.25)
     assert data.split_by == "run" and len(data.train_groups) == 6 and len(data.val_groups) == 2
