@@ -37,7 +37,9 @@ class StonesCollectJobConfig:
     target the next two stances), only from executions that reach the goal.
 
     ``dataset``:
-    ``multigoal``: ``n_maps`` seeded maps of the problem config (the paper: N_removed = 12, alpha = 0), on
+    ``multigoal``: ``n_maps`` seeded maps of the problem config, maps ``first_map`` to ``first_map + n_maps
+    - 1`` (a later run with ``first_map`` = the earlier ``n_maps`` adds new maps to the same dataset; the
+    paper: N_removed = 12, alpha = 0), on
     each ``n_goals`` goals drawn among the valid ones, for each goal up to ``n_paths`` distinct plans of the
     method's search (each search after the first excludes the plans found, so it finds another; at most
     ``path_searches`` searches per goal), each plan executed ``n_repeats`` times with a perturbation. One
@@ -56,6 +58,7 @@ class StonesCollectJobConfig:
     dataset: str = "multigoal"
     dataset_dir: str = "outputs/datasets/stones/multigoal"  # relative to the working directory
     n_maps: int = 10
+    first_map: int = 0  # the index of the first map (map m draws from the seed and m)
     n_goals: int = 4
     n_paths: int = 3
     path_searches: int = 5
@@ -78,7 +81,9 @@ class StonesCollectJobConfig:
         one_of(self, "dataset", DATASETS)
         one_of(self, "reveal", ("all", "two"))
         counts(self, "n_maps", "n_goals", "n_paths", "path_searches", "n_repeats", "n_shards")
-        at_least(self, 0, "shard", "base_offset", "base_velocity", "base_spin", "foothold_offset")
+        at_least(
+            self, 0, "shard", "first_map", "base_offset", "base_velocity", "base_spin", "foothold_offset"
+        )
         require(self.shard < self.n_shards, "shard", f"must be in [0, n_shards = {self.n_shards})")
         require(bool(self.dataset_dir), "dataset_dir", "is empty: give the dataset folder")
         ok = len(self.multimod_goal) == 2 and all(isinstance(g, int) for g in self.multimod_goal)
@@ -226,7 +231,8 @@ def stones_collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[s
     if job.dataset == "multimod":
         units = [(0, 0, p) for p in range(len(job.multimod_plans))]
     else:
-        units = [(m, g, None) for m in range(job.n_maps) for g in range(job.n_goals)]
+        map_ids = range(job.first_map, job.first_map + job.n_maps)
+        units = [(m, g, None) for m in map_ids for g in range(job.n_goals)]
     work = [
         Trial(
             f"map{m:03d}_goal{g}" + ("" if p is None else f"_plan{p}"),

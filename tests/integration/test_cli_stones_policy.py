@@ -70,6 +70,26 @@ def test_demonstrations_train_a_policy_that_walks_the_plan(tmp_path: Path) -> No
     assert (run.run_dir / "multimod_paths.png").stat().st_size > 0
 
 
+def test_multigoal_demonstrations_start_at_first_map(tmp_path: Path) -> None:
+    """``job.first_map`` adds maps to a dataset: a run of maps 7 and 8 works on those maps (the names and
+    the terrains of map 7 and 8 of the seed), not on maps 0 and 1."""
+    run = run_contactplan(
+        "+experiment=stones_collect_multigoal",
+        "job.first_map=7",
+        "job.n_maps=2",
+        "job.n_goals=1",
+        "job.n_paths=1",
+        "job.n_repeats=1",
+        "method.searcher.budget=3",
+        f"job.dataset_dir={tmp_path / 'd'}",
+        "job.progress=false",
+        run_dir=tmp_path / "collect",
+    )
+    rows = [json.loads(line) for line in (run.run_dir / "trials.jsonl").read_text().splitlines()]
+    assert sorted(r["map"] for r in rows) == [7, 8]
+    assert {p.stem for p in (tmp_path / "d").glob("*.npz")} <= {"map007_goal0", "map008_goal0"}
+
+
 def test_demonstrations_need_the_physics_checker(tmp_path: Path) -> None:
     run = run_contactplan(
         "+experiment=stones_collect_multimod",
