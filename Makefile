@@ -43,20 +43,25 @@ guide: $(STAMP)
 	  job.export=checkpoints/cube_feasibility.pt
 
 # The locomotion policies that the stones_* policy experiments use (checkpoints/stones_*.pt): the multimod and
-# multigoal demonstrations on the training seed (each resumes where it stopped; multigoal in two joblib shards
-# of 60 maps), then the four trainings.
+# multigoal demonstrations on the training seed (each resumes where it stopped; multigoal: maps 0-59, then
+# maps 60-119, each in two joblib shards), then the six trainings.
 POLICY_RUN = OMP_NUM_THREADS=1 $(BIN)/python -m contactplan logger=none job.progress=false
+MULTIGOAL = $(POLICY_RUN) --multirun +experiment=stones_collect_multigoal job.n_maps=60 \
+  hydra/launcher=joblib hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2
 policies: $(STAMP)
 	$(POLICY_RUN) +experiment=stones_collect_multimod hydra.run.dir=outputs/collect/stones_multimod
-	$(POLICY_RUN) --multirun +experiment=stones_collect_multigoal job.n_maps=60 job.reveal=all \
-	  hydra/launcher=joblib hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2 \
-	  hydra.sweep.dir=outputs/collect/stones_multigoal60
+	$(MULTIGOAL) hydra.sweep.dir=outputs/collect/stones_multigoal60
+	$(MULTIGOAL) job.first_map=60 hydra.sweep.dir=outputs/collect/stones_multigoal60_120
 	$(POLICY_RUN) +experiment=stones_train_mlp job.export=checkpoints/stones_mlp_multimod.pt
 	$(POLICY_RUN) +experiment=stones_train_pointer_net job.export=checkpoints/stones_pointer_net_multimod.pt
 	$(POLICY_RUN) +experiment=stones_train_diffusion job.export=checkpoints/stones_unet1d_multimod.pt \
 	  job.export_dtype=float16
-	$(POLICY_RUN) threads=2 +experiment=stones_train_diffusion_multigoal \
+	$(POLICY_RUN) +experiment=stones_train_diffusion_local \
+	  job.export=checkpoints/stones_unet1d_local_multimod.pt job.export_dtype=float16
+	$(POLICY_RUN) +experiment=stones_train_diffusion_multigoal \
 	  job.export=checkpoints/stones_unet1d_multigoal.pt job.export_dtype=float16
+	$(POLICY_RUN) +experiment=stones_train_diffusion_local_multigoal \
+	  job.export=checkpoints/stones_unet1d_local_multigoal.pt job.export_dtype=float16
 
 lint: $(STAMP)
 	$(BIN)/ruff check .

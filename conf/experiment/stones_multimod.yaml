@@ -20,3 +20,5 @@ job:
     MLP: checkpoints/stones_mlp_multimod.pt
     Pointer-Net: checkpoints/stones_pointer_net_multimod.pt
     Diffusion: checkpoints/stones_unet1d_multimod.pt
+    # not the paper's: the U-Net also sees each noisy target's nearest stones (stones_train_diffusion_local)
+    Diffusion-local: checkpoints/stones_unet1d_local_multimod.pt

@@ -56,6 +56,7 @@ def test_demonstrations_train_a_policy_that_walks_the_plan(tmp_path: Path) -> No
         f"job.policies.MLP={policy}",
         "job.policies.Pointer-Net=null",
         "job.policies.Diffusion=null",
+        "job.policies.Diffusion-local=null",
         f"job.multimod_plans={STRAIGHT_THEN_LEFT}",
         "job.runs=1",
         run_dir=tmp_path / "eval",
