@@ -18,3 +18,6 @@ problem:
   alpha_h: 0.0
 job:
   experiment: static_env
+  policies:  # beside the default Diffusion (checkpoints/stones_unet1d_multigoal.pt, the paper's U-Net)
+    # not the paper's: nearest-stone offsets as U-Net input, stone dropout (stones_train_diffusion_local_multigoal)
+    Diffusion-local: checkpoints/stones_unet1d_local_multigoal.pt
