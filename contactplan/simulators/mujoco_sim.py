@@ -175,7 +175,7 @@ class MuJoCoSimulator(MuJoCoOffscreen):
         """Take ``stones`` out of the scene (see ``Simulator.remove_stones``): their geoms stop colliding and
         are hidden (a compiled model keeps its geoms)."""
         self._require()
-        gone = check_stone_indices(stones, self._n_stones)
+        gone = check_stone_indices(stones, self._n_stones, "stones")
         m = self.model
         for g, i in list(self._stone_of_geom.items()):
             if i in gone:

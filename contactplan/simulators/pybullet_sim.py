@@ -204,7 +204,7 @@ class PyBulletSimulator(PyBulletOffscreen):
         """Take ``stones`` out of the scene (see ``Simulator.remove_stones``): each static body that holds
         one is rebuilt from its other cylinders."""
         self._require()
-        gone = check_stone_indices(stones, len(self._scene[0]))
+        gone = check_stone_indices(stones, len(self._scene[0]), "stones")
         for body, members in list(self._stones_of_body.items()):
             if gone.isdisjoint(i for i, _, _ in members):
                 continue

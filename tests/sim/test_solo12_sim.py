@@ -202,7 +202,7 @@ def test_a_removed_stone_leaves_the_scene_while_it_runs(sim: Simulator, robot: S
     assert feet[3, 2] < STONES[3, 2] - 0.02
     assert all(stone != 3 for _, stone in touched_after)
     assert {(0, 0), (1, 1)} <= touched_after
-    with pytest.raises(ValueError, match="must hold stone indices"):
+    with pytest.raises(ValueError, match="stones must hold stone indices"):
         sim.remove_stones([4])
 
 
