@@ -84,15 +84,15 @@ def test_stone_dropout_masks_only_the_stones_the_demonstration_does_not_need(dat
     data = _module(dataset, batch_size=64, seed=2, stone_dropout=0.5)
     dropped = kept_free = 0
     for batch in data.train_dataloader():
-        original = batch["stone_mask"]
+        mask = batch["stone_mask"]  # the data's mask with the dropout applied
         assert _points_at_targets(batch)  # the target stones stay available
         anchors = torch.cat([batch["state"][:, :12].reshape(-1, 4, 3), batch["goal"].reshape(-1, 4, 3)], 1)
         near = torch.cdist(batch["stones"], anchors).min(-1).values < KEEP_RADIUS
         assert batch["stone_mask"][near].all()  # the feet's and the goal's stones (never masked in the data)
         free = ~near
         free.scatter_(1, batch["target_index"], False)
-        dropped += int((~original & free).sum())
-        kept_free += int((original & free).sum())
+        dropped += int((~mask & free).sum())
+        kept_free += int((mask & free).sum())
     # about half the free stones of the data (a few masked in the data already) are dropped
     assert 0.4 < dropped / (dropped + kept_free) < 0.65
     # validation batches are never augmented
