@@ -433,7 +433,7 @@ class JumpMPCExecutor:
             # The failures of SPEC.md's success test, at every step: a knee or shin strike lasts a few ms
             # and falls between two check instants. The contacts are those of the step just taken, which
             # the simulators resolve at the state q read before it.
-            strike = next((c for c in sim.contacts() if c.foot is None), None)
+            strike = sim.non_foot_contact()
             if strike is not None:
                 reason = "non-foot contact"
                 on = "the floor" if strike.stone is None else f"stone {strike.stone}"

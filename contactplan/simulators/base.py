@@ -85,6 +85,12 @@ class Simulator(Protocol):
         """Every contact point between the robot and the floor or a stone."""
         ...
 
+    def non_foot_contact(self) -> Contact | None:
+        """The first contact of a robot link other than a foot with the floor or a stone, or None: what a
+        rollout's success test asks at every step (a knee or shin strike), without building every foot's
+        contact as ``contacts`` does."""
+        ...
+
     def link_positions(self, links: Sequence[str]) -> np.ndarray:
         """(L, 3) world positions of the frames of the named URDF links, m, as the simulator computes them."""
         ...

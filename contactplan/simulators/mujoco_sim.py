@@ -232,7 +232,6 @@ class MuJoCoSimulator(MuJoCoOffscreen):
     def contacts(self) -> list[Contact]:
         """Every robot contact with the floor or a stone (at MuJoCo's point between the two surfaces)."""
         d = self._require()
-        m = self.model
         n = d.ncon
         if n == 0:
             return []
@@ -243,21 +242,36 @@ class MuJoCoSimulator(MuJoCoOffscreen):
         out = []
         for i, (g1, g2) in enumerate(geoms):
             robot_body, scene_geom = (body_of[g2], g1) if body_of[g1] == 0 else (body_of[g1], g2)
-            scene = scene_of.get(scene_geom)
-            if scene is None:
-                continue
-            self._mj.mj_contactForce(m, d, i, self._force)
-            out.append(
-                Contact(
-                    link=self._body_name[robot_body],
-                    foot=self._foot_of_body.get(robot_body),
-                    body=scene[0],
-                    stone=scene[1],
-                    position=positions[i].copy(),
-                    normal_force=float(max(self._force[0], 0.0)),
-                )
-            )
+            if scene_geom in scene_of:
+                out.append(self._contact(i, robot_body, scene_geom, positions[i]))
         return out
+
+    def non_foot_contact(self) -> Contact | None:
+        """The first contact of a robot link other than a foot with the floor or a stone, or None (see
+        ``Simulator.non_foot_contact``)."""
+        d = self._require()
+        n = d.ncon
+        if n == 0:
+            return None
+        body_of, scene_of, feet = self._geom_body, self._geom_scene, self._foot_of_body
+        for i, (g1, g2) in enumerate(d.contact.geom[:n].tolist()):
+            robot_body, scene_geom = (body_of[g2], g1) if body_of[g1] == 0 else (body_of[g1], g2)
+            if robot_body not in feet and scene_geom in scene_of:
+                return self._contact(i, robot_body, scene_geom, d.contact.pos[i])
+        return None
+
+    def _contact(self, i: int, robot_body: int, scene_geom: int, position: np.ndarray) -> Contact:
+        """The ``Contact`` of MuJoCo contact ``i`` between ``robot_body`` and a floor or stone geom."""
+        self._mj.mj_contactForce(self.model, self.data, i, self._force)
+        kind, stone = self._geom_scene[scene_geom]
+        return Contact(
+            link=self._body_name[robot_body],
+            foot=self._foot_of_body.get(robot_body),
+            body=kind,
+            stone=stone,
+            position=np.array(position, dtype=float),
+            normal_force=float(max(self._force[0], 0.0)),
+        )
 
     def link_positions(self, links: Sequence[str]) -> np.ndarray:
         """(L, 3) world positions of the named URDF link frames (MuJoCo bodies), m."""

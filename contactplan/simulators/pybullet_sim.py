@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import os
 import sys
 import tempfile
@@ -94,13 +95,28 @@ class PyBulletSimulator(PyBulletOffscreen):
         self.time = 0.0
         self._client: Any = None
         self.robot: Solo12 | None = None
+        self._stone_visuals = False  # stones get visual shapes once an image is rendered
+        self._stones_of_body: dict[int, list[tuple[int, float, float]]] = {}
 
     # ------------------------------------------------------------------ scene
     def load(
         self, robot: Solo12, *, stones: np.ndarray, heights: np.ndarray, radius: float, removed: Sequence[int]
     ) -> None:
-        """Build the scene (see ``Simulator.load``); a second call replaces the previous scene."""
+        """Build the scene (see ``Simulator.load``); a second call replaces the previous scene.
+
+        A second call with the same robot keeps the robot's body (reading its meshes is most of a load)
+        and replaces the stones only; the robot is reset to its standing configuration either way.
+        """
         xy, h, radius, kept = check_scene(stones, heights, radius, removed)
+        if self._client is not None and self.robot is robot:
+            for body in self._stones_of_body:
+                self._client.removeBody(body)
+            self._scene = (xy, h, radius)
+            self._stones_of_body = {}
+            for first in range(0, len(kept), _COMPOUND_MAX):
+                self._add_stone_body(kept[first : first + _COMPOUND_MAX])
+            self.reset(robot.standing_configuration(), np.zeros(18))
+            return
         if self._client is None:
             with _quiet_c_output():
                 import pybullet
@@ -130,7 +146,7 @@ class PyBulletSimulator(PyBulletOffscreen):
         # body per stone made the collision broadphase a third of every step on the 81-stone map. A
         # contact names its stone by the nearest centre among its body's cylinders.
         self._scene = (xy, h, radius)
-        self._stones_of_body: dict[int, list[tuple[int, float, float]]] = {}
+        self._stones_of_body = {}
         for first in range(0, len(kept), _COMPOUND_MAX):
             self._add_stone_body(kept[first : first + _COMPOUND_MAX])
 
@@ -180,6 +196,18 @@ class PyBulletSimulator(PyBulletOffscreen):
         dyn = p.getDynamicsInfo(rid, -1)
         self._base_inertial = (tuple(dyn[3]), tuple(dyn[4]))  # inertial frame in the base link frame
         self._base_inertial_inv = p.invertTransform(*self._base_inertial)
+        # The calls of every step, bound to this client once (BulletClient binds them at each call).
+        cid = p._client
+        for name in (
+            "getBasePositionAndOrientation",
+            "getBaseVelocity",
+            "multiplyTransforms",
+            "getJointStates",
+            "setJointMotorControlArray",
+            "stepSimulation",
+            "getContactPoints",
+        ):
+            setattr(self, f"_{name}", functools.partial(getattr(pybullet, name), physicsClientId=cid))
         self.reset(q0, np.zeros(18))
 
     def _add_stone_body(self, stones: Sequence[int]) -> None:
@@ -192,13 +220,33 @@ class PyBulletSimulator(PyBulletOffscreen):
         shape = p.createCollisionShapeArray(
             [pybullet.GEOM_CYLINDER] * n, radii=[radius] * n, lengths=lengths, collisionFramePositions=frames
         )
-        visual = p.createVisualShapeArray(
-            [pybullet.GEOM_CYLINDER] * n, radii=[radius] * n, lengths=lengths, visualFramePositions=frames
-        )
-        body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, baseVisualShapeIndex=visual)
-        p.changeVisualShape(body, -1, rgbaColor=(0.6, 0.6, 0.6, 1.0))
+        if self._stone_visuals:
+            visual = p.createVisualShapeArray(
+                [pybullet.GEOM_CYLINDER] * n, radii=[radius] * n, lengths=lengths, visualFramePositions=frames
+            )
+            body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape, baseVisualShapeIndex=visual)
+            p.changeVisualShape(body, -1, rgbaColor=(0.6, 0.6, 0.6, 1.0))
+        else:  # no image asked for yet: a visual shape doubles the body's creation time
+            body = p.createMultiBody(baseMass=0.0, baseCollisionShapeIndex=shape)
         p.changeDynamics(body, -1, lateralFriction=self.friction, restitution=self.restitution)
         self._stones_of_body[body] = [(i, f[0], f[1]) for i, f in zip(stones, frames, strict=True)]
+
+    def render(
+        self, *, width: int, height: int, target: np.ndarray, distance: float, yaw: float, pitch: float
+    ) -> np.ndarray | None:
+        """An offscreen image (see ``Simulator.render``); the first one gives the stones their visual
+        shapes (the scene is built without them until an image is asked for)."""
+        self._require()
+        if not self._stone_visuals:
+            self._stone_visuals = True
+            bodies = list(self._stones_of_body.items())
+            for body, members in bodies:
+                self._client.removeBody(body)
+                del self._stones_of_body[body]
+                self._add_stone_body([i for i, _, _ in members])
+        return super().render(
+            width=width, height=height, target=target, distance=distance, yaw=yaw, pitch=pitch
+        )
 
     def remove_stones(self, stones: Sequence[int]) -> None:
         """Take ``stones`` out of the scene (see ``Simulator.remove_stones``): each static body that holds
@@ -236,12 +284,12 @@ class PyBulletSimulator(PyBulletOffscreen):
 
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """(q (19,), v (18,)) in pinocchio conventions."""
-        p = self._require()
+        self._require()
         rid = self._robot_id
-        com_pos, com_orn = p.getBasePositionAndOrientation(rid)
-        (lx, ly, lz), (wx, wy, wz) = p.getBaseVelocity(rid)
-        pos, orn = p.multiplyTransforms(com_pos, com_orn, *self._base_inertial_inv)
-        joints = p.getJointStates(rid, self._joints)
+        com_pos, com_orn = self._getBasePositionAndOrientation(rid)
+        (lx, ly, lz), (wx, wy, wz) = self._getBaseVelocity(rid)
+        pos, orn = self._multiplyTransforms(com_pos, com_orn, *self._base_inertial_inv)
+        joints = self._getJointStates(rid, self._joints)
         # Scalars from here: this runs at every step, where NumPy calls on 3-vectors cost more than the
         # math. The base link's velocity from the inertial frame's: v = v_com + w x (p - p_com).
         dx, dy, dz = pos[0] - com_pos[0], pos[1] - com_pos[1], pos[2] - com_pos[2]
@@ -266,39 +314,47 @@ class PyBulletSimulator(PyBulletOffscreen):
 
     def step(self, tau: np.ndarray) -> None:
         """Apply (12,) joint torques (N.m, clipped to the robot's limit) for one step of ``dt``."""
-        p = self._require()
+        self._require()
         tau = check_torque(tau, self.robot.torque_limit)
-        p.setJointMotorControlArray(
+        self._setJointMotorControlArray(
             self._robot_id, self._joints, self._pb.TORQUE_CONTROL, forces=tau.tolist()
         )
-        p.stepSimulation()
+        self._stepSimulation()
         self.time += self.dt
 
     def contacts(self) -> list[Contact]:
         """Every robot contact point with the floor or a stone; position on the scene body, world frame."""
-        p = self._require()
-        out = []
-        for c in p.getContactPoints(bodyA=self._robot_id):
-            body_b, link_a = c[2], c[3]
-            if body_b == self._floor:
-                kind, stone = "floor", None
-            elif body_b in self._stones_of_body:
-                x, y = c[6][0], c[6][1]
-                stone = min(self._stones_of_body[body_b], key=lambda e: (e[1] - x) ** 2 + (e[2] - y) ** 2)[0]
-                kind = "stone"
-            else:
-                continue
-            out.append(
-                Contact(
-                    link=self._link_name[link_a],
-                    foot=self._foot_of_link.get(link_a),
-                    body=kind,
-                    stone=stone,
-                    position=np.asarray(c[6], dtype=float),
-                    normal_force=float(c[9]),
-                )
-            )
-        return out
+        self._require()
+        points = self._getContactPoints(bodyA=self._robot_id)
+        return [self._contact(c) for c in points if c[2] == self._floor or c[2] in self._stones_of_body]
+
+    def non_foot_contact(self) -> Contact | None:
+        """The first contact of a robot link other than a foot with the floor or a stone, or None (see
+        ``Simulator.non_foot_contact``)."""
+        self._require()
+        feet, stones, floor = self._foot_of_link, self._stones_of_body, self._floor
+        for c in self._getContactPoints(bodyA=self._robot_id):
+            if c[3] not in feet and (c[2] == floor or c[2] in stones):
+                return self._contact(c)
+        return None
+
+    def _contact(self, c: tuple) -> Contact:
+        """The ``Contact`` of a PyBullet contact point of the robot (body A) with the floor or a stone."""
+        body_b, link_a = c[2], c[3]
+        if body_b == self._floor:
+            kind, stone = "floor", None
+        else:
+            x, y = c[6][0], c[6][1]
+            stone = min(self._stones_of_body[body_b], key=lambda e: (e[1] - x) ** 2 + (e[2] - y) ** 2)[0]
+            kind = "stone"
+        return Contact(
+            link=self._link_name[link_a],
+            foot=self._foot_of_link.get(link_a),
+            body=kind,
+            stone=stone,
+            position=np.asarray(c[6], dtype=float),
+            normal_force=float(c[9]),
+        )
 
     def link_positions(self, links: Sequence[str]) -> np.ndarray:
         """(L, 3) world positions of the named URDF link frames, m (PyBullet's forward kinematics)."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from math import hypot
 from typing import ClassVar
 
 import numpy as np
@@ -13,6 +14,7 @@ from contactplan.geometry import skew
 from contactplan.registry import SOLVERS
 
 N_FEET = 4
+_SCALAR_ROWS = 16  # project_cone_box loops over at most this many rows in plain floats
 _BISECTION_STEPS = 48  # halvings of [0, f_z max] in the exact cone ∩ box projection (≈ 4e-15 relative)
 
 
@@ -199,8 +201,39 @@ def project_cone_box(v: np.ndarray, mu: float, bounds: np.ndarray) -> np.ndarray
         return v.copy()
     result = flat.copy()
     rows = np.nonzero(outside)[0]
-    result[rows] = _project_outside(flat[rows], t[rows], mu, a, b, c)
+    if len(rows) <= _SCALAR_ROWS:
+        # A few rows (the usual case in the ADMM's force step): plain floats beat NumPy's per-call cost.
+        hard = []
+        for i, (x0, y0, z0), r in zip(rows.tolist(), flat[rows].tolist(), t[rows].tolist(), strict=True):
+            p = _project_row(x0, y0, z0, r, mu, a, b, c)
+            if p is None:
+                hard.append(i)
+            else:
+                result[i] = p
+        if hard:
+            result[hard] = _project_outside(flat[hard], t[hard], mu, a, b, c)
+    else:
+        result[rows] = _project_outside(flat[rows], t[rows], mu, a, b, c)
     return result.reshape(v.shape)
+
+
+def _project_row(
+    x: float, y: float, z: float, t: float, mu: float, a: float, b: float, c: float
+) -> tuple[float, float, float] | None:
+    """:func:`_project_outside` of one row where the cone's or the box's projection is the answer (the
+    same floats), None where it needs the bisection."""
+    if t <= mu * z:
+        kx, ky, kz = x, y, z
+    else:
+        kz = max(mu * t + z, 0.0) / (1.0 + mu * mu)
+        scale = mu * kz / max(t, 1e-300)
+        kx, ky = x * scale, y * scale
+    if abs(kx) <= a and abs(ky) <= b and kz <= c:
+        return kx, ky, kz
+    bx, by, bz = min(max(x, -a), a), min(max(y, -b), b), min(max(z, 0.0), c)
+    if hypot(bx, by) <= mu * bz:
+        return bx, by, bz
+    return None
 
 
 def _within(f: np.ndarray, a: float, b: float, c: float) -> bool:

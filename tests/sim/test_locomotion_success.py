@@ -55,6 +55,9 @@ class _Injecting:
             out.append(Contact("FL_LOWER_LEG", None, "stone", self.stone, np.zeros(3), 1.0))
         return out
 
+    def non_foot_contact(self) -> Contact | None:
+        return next((c for c in self.contacts() if c.foot is None), None)
+
 
 @pytest.fixture(scope="module")
 def robot() -> Solo12:

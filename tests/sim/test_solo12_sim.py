@@ -115,6 +115,52 @@ def test_contacts_name_the_stones_and_the_floor(robot: Solo12) -> None:
         sim.close()
 
 
+def _feet_on_the_floor(sim: Simulator, robot: Solo12) -> set[int]:
+    """Feet on the floor after 5 unactuated steps from standing on the four stones (their tops at
+    z = 0.1 m, or the floor where a stone is out of the scene)."""
+    sim.reset(_on_stones(robot), np.zeros(18))
+    for _ in range(5):
+        sim.step(np.zeros(12))
+    return {c.foot for c in sim.contacts() if c.body == "floor"}
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_a_second_load_replaces_the_stones(robot: Solo12, name: str) -> None:
+    sim = _build(name)
+    sim.load(robot, stones=STONES, heights=STONES[:, 2], radius=RADIUS, removed=[])
+    sim.step(np.zeros(12))
+    sim.load(robot, stones=STONES, heights=STONES[:, 2], radius=RADIUS, removed=[2, 3])
+    assert sim.time == 0.0
+    q, _ = sim.state()
+    np.testing.assert_allclose(q, robot.standing_configuration(), atol=1e-6)
+    # the hind stones are gone: the hind feet, 10 cm above the floor, come down to it
+    sim.reset(_on_stones(robot), np.zeros(18))
+    for _ in range(200):
+        sim.step(np.zeros(12))
+    assert {2, 3} <= {c.foot for c in sim.contacts() if c.body == "floor"}
+    sim.load(robot, stones=STONES, heights=STONES[:, 2], radius=RADIUS, removed=[])
+    assert _feet_on_the_floor(sim, robot) == set()
+    sim.close()
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_non_foot_contact_is_the_first_contact_of_another_link(robot: Solo12, name: str) -> None:
+    sim = _build(name)
+    sim.load(robot, stones=STONES, heights=STONES[:, 2], radius=RADIUS, removed=[0, 1, 2, 3])
+    sim.reset(robot.standing_configuration(), np.zeros(18))
+    sim.step(np.zeros(12))
+    assert {c.foot for c in sim.contacts()} == {0, 1, 2, 3}
+    assert sim.non_foot_contact() is None  # standing: only the feet touch the floor
+    for _ in range(600):  # without torques Solo12 collapses onto its knees and base
+        sim.step(np.zeros(12))
+    others = [c for c in sim.contacts() if c.foot is None]
+    strike = sim.non_foot_contact()
+    assert others and strike is not None
+    assert (strike.link, strike.body) == (others[0].link, others[0].body)
+    np.testing.assert_allclose(strike.position, others[0].position)
+    sim.close()
+
+
 def _stand(sim: Simulator, robot: Solo12, steps: int, controller: WholeBodyController | None) -> dict:
     q0 = _on_stones(robot)
     sim.reset(q0, np.zeros(18))
@@ -177,6 +223,12 @@ def test_render_gives_an_rgb_image_or_none(sim: Simulator, robot: Solo12) -> Non
     if image is not None:
         assert image.shape == (48, 64, 3) and image.dtype == np.uint8
         assert image.std() > 1.0  # not a blank frame
+        # the stones show (PyBullet gives them their visual shapes at the first image)
+        sim.remove_stones([0, 1, 2, 3])
+        bare = sim.render(
+            width=64, height=48, target=np.array([0.0, 0.0, 0.2]), distance=1.0, yaw=30.0, pitch=-30.0
+        )
+        assert np.abs(bare.astype(float) - image).max() > 50
 
 
 def test_a_removed_stone_leaves_the_scene_while_it_runs(sim: Simulator, robot: Solo12) -> None:

@@ -173,6 +173,16 @@ def test_projection_onto_cone_and_box_is_the_euclidean_projection(mu):
         assert np.max((q - p[i]) @ (v[i] - p[i])) <= 1e-9
 
 
+def test_projection_of_a_few_rows_equals_the_batched_one():
+    # A few rows at a time take the plain-float path (the ADMM's usual case), many the NumPy one.
+    rng = np.random.default_rng(3)
+    bounds = np.array([0.6, 0.9, 1.0])
+    v = rng.normal(0.0, 1.0, (300, 3)) * [1.0, 1.0, 1.2] + [0, 0, 0.4]
+    batched = project_cone_box(v, 0.8, bounds)
+    by_three = np.concatenate([project_cone_box(v[i : i + 3], 0.8, bounds) for i in range(0, len(v), 3)])
+    np.testing.assert_allclose(by_three, batched, rtol=0, atol=1e-15)
+
+
 def test_projection_keeps_points_inside_and_maps_below_the_polar_cone_to_zero():
     bounds = np.array([2.0, 2.0, 5.0])
     inside = np.array([[0.3, -0.2, 1.0], [0.0, 0.0, 4.9]])
