@@ -69,6 +69,9 @@ class StonesPolicyJobConfig:
     on_invalid: str = "stay"
     # stone (each foot onto its nearest stone, the paper's) or stance (searcher=policy's projection)
     projection: str = "stone"
+    # diffusion policies: the sampler moves the denoised stances onto the available stones at every DDIM
+    # step but the last (searcher=policy's snap; the MLP and the Pointer-Net have no such steps)
+    snap: bool = False
     runs: int = 20
     multimod_goal: list[int] = field(default_factory=lambda: [2, 2])
     multimod_plans: list[list[list[int]]] = field(default_factory=lambda: [list(p) for p in MULTIMOD_PLANS])
@@ -116,6 +119,8 @@ def _policy_comp(comp: LocomotionComponents, label: str, checkpoint: str, steps:
         )
     except (ValueError, OSError) as err:
         raise ConfigError(f"job.policies.{label}", str(err)) from err
+    if job.snap and hasattr(searcher.model, "nearest_stones"):
+        searcher.cfg = dataclasses.replace(searcher.cfg, snap=True)
     return dataclasses.replace(
         comp, searcher=searcher, planner=f"policy {label}+{type(comp.solver).__name__}"
     )
@@ -457,6 +462,7 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
                     on_invalid=pcomp.searcher.cfg.on_invalid,
                     next_stances=live.next_stances if job.projection == "stance" else None,
                     denoiser=pcomp.searcher.denoiser,
+                    snap=pcomp.searcher.cfg.snap,
                 )
                 remover = StoneRemover(planner, terrain, stones, job.removed_per_jump, rng)
                 with torch.inference_mode():

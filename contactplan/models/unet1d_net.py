@@ -265,6 +265,7 @@ class UNet1D(nn.Module):
         generator: torch.Generator | None = None,
         steps: int | None = None,
         unet: Any = None,
+        snap: bool = False,
     ) -> dict[str, Tensor]:
         """DDIM samples of the next two stances: ``targets`` (B, 8, 3), m, base frame.
 
@@ -276,6 +277,12 @@ class UNet1D(nn.Module):
         ``unet``: a replacement of :meth:`unet` with its signature (e.g.
         :func:`~contactplan.models.latency.denoiser`). Deterministic given ``generator`` (the initial
         noise).
+
+        ``snap``: at every step but the last, each of the 8 points of the predicted x₀ moves to its nearest
+        available stone of ``batch`` (``stones``, ``stone_mask``; 3-D, base frame) before the update, so
+        that the later steps denoise from stances on stones that exist: a stone the network still aims at
+        although it is masked (removed) is replaced by a neighbour, and the remaining steps fit the other
+        feet to it. The last step's x₀ is the network's own (its distance to the stones stays measurable).
         """
         steps = int(steps or self.config.sampling_steps)
         stones = batch["stones"]
@@ -287,11 +294,24 @@ class UNet1D(nn.Module):
         )
         fn = unet or self.unet
         x = torch.randn((b, N_TARGETS, 3), generator=generator, dtype=stones.dtype, device=stones.device)
+        last = len(ts) - 1
         for i, (at, ap) in enumerate(zip(a_t.tolist(), a_prev.tolist(), strict=True)):
             eps = fn(self.unet_input(x, batch), films[i])
             x0 = ((x - math.sqrt(1.0 - at) * eps) / math.sqrt(at)).clamp(-1.0, 1.0)
+            if snap and i < last:
+                x0 = self.normalise(self.nearest_stones(self.unnormalise(x0), batch)).clamp(-1.0, 1.0)
             x = math.sqrt(ap) * x0 + math.sqrt(1.0 - ap) * eps
         return {"targets": self.unnormalise(x)}
+
+    @staticmethod
+    def nearest_stones(points: Tensor, batch: dict[str, Tensor]) -> Tensor:
+        """Each of ``points`` (B, P, 3), m, base frame, moved to its nearest available stone of ``batch``
+        (3-D distance); a row without available stones keeps its points."""
+        stones, mask = batch["stones"], batch["stone_mask"].bool()
+        distance = (points.unsqueeze(2) - stones.unsqueeze(1)).square().sum(-1)  # (B, P, N)
+        index = distance.masked_fill(~mask.unsqueeze(1), float("inf")).argmin(-1)
+        nearest = stones.gather(1, index.unsqueeze(-1).expand(-1, -1, 3))
+        return torch.where(mask.any(1).view(-1, 1, 1), nearest, points)
 
     def output_shapes(self, batch_size: int) -> dict[str, tuple[int, ...]]:
         """The shape of each output for a batch of ``batch_size`` samples."""

@@ -51,6 +51,9 @@ class PolicySearchConfig:
     # precision): eager (its PyTorch module), torchscript (a frozen trace), onnxruntime (an ONNX Runtime
     # session of its torch.onnx export; the fastest in policy_latency)
     runtime: str = "onnxruntime"
+    # a diffusion model's sampler moves the predicted stances onto the nearest available stones at every
+    # DDIM step but the last (UNet1D.sample's snap; false: the paper's sampler)
+    snap: bool = False
 
     def __post_init__(self) -> None:
         require(bool(self.checkpoint), "checkpoint", "is empty: give a trained model's checkpoint file")
@@ -96,6 +99,8 @@ class PolicyPlanner:
         deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
         denoiser: ``denoiser(batch)``: the network a diffusion model's ``sample`` steps with (``unet=``;
             e.g. :meth:`PolicySearch.denoiser`'s), None: the model's own.
+        snap: a diffusion model's sampler moves its denoised stances onto the available stones at every
+            step but the last (``UNet1D.sample``'s ``snap``).
 
     Attributes:
         calls: one dict per call: ``stance`` (its index), ``latency_ms`` (the model's sample call),
@@ -119,8 +124,15 @@ class PolicyPlanner:
         next_stances: Any = None,
         deadline: float | None = None,
         denoiser: Any = None,
+        snap: bool = False,
     ) -> None:
+        if snap and not hasattr(model, "nearest_stones"):
+            raise ValueError(
+                f"searcher.snap: {type(model).__name__} is not a diffusion model (snap moves the denoised "
+                "stances of unet1d's sampler onto the stones)"
+            )
         self.model, self.terrain, self.robot = model, terrain, robot
+        self.snap = snap
         self.generator, self.steps, self.max_calls = generator, steps, max_calls
         self.candidates, self.valid_jump, self.deadline = candidates, valid_jump, deadline
         self.legs_ok, self.on_invalid, self.denoiser = legs_ok, on_invalid, denoiser
@@ -146,6 +158,8 @@ class PolicyPlanner:
         }
         unet = self.denoiser(batch) if self.denoiser is not None else None  # built once, not timed
         extra = {} if unet is None else {"unet": unet}
+        if self.snap:
+            extra["snap"] = True
         t0 = time.perf_counter()
         out = self.model.sample(batch, generator=self.generator, steps=self.steps, **extra)
         latency = 1e3 * (time.perf_counter() - t0)
@@ -228,6 +242,12 @@ class PolicySearch:
             raise ValueError("searcher 'policy' takes its model from checkpoint (method.model must be null)")
         self.cfg = cfg
         self.model, self.meta = load_checkpoint(checkpoint_path(cfg.checkpoint))
+        if cfg.snap and not hasattr(self.model, "nearest_stones"):
+            raise ValueError(
+                f"searcher.snap is true, but searcher.checkpoint {cfg.checkpoint} holds a "
+                f"{type(self.model).__name__}, not a diffusion model (snap moves the denoised stances of "
+                "unet1d's sampler onto the stones)"
+            )
         self._denoisers: dict[int, Any] = {}
         if not callable(getattr(self.model, "sample", None)):
             raise ValueError(
@@ -280,6 +300,7 @@ class PolicySearch:
             on_invalid=self.cfg.on_invalid,
             next_stances=problem.next_stances if self.cfg.projection == "stance" else None,
             denoiser=self.denoiser,
+            snap=self.cfg.snap,
         )
         t0 = time.perf_counter()
         if self.cfg.time_limit_s is not None:

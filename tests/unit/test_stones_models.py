@@ -163,6 +163,33 @@ def test_local_stones_are_the_offsets_to_the_nearest_available_stones():
         _model("unet1d", local_stones=-1)
 
 
+def test_snapped_sampling_denoises_from_available_stones_only():
+    model = _model("unet1d", widths=[16, 32], n_groups=4)
+    batch = _batch(model, b=3)
+    points = model.unnormalise(torch.rand(3, 8, 3) * 2 - 1)
+    snapped = model.nearest_stones(points, batch)
+    stones, mask = batch["stones"], batch["stone_mask"]
+    for row in range(3):  # each point lands on the available stone nearest to it, never on a removed one
+        d = torch.cdist(points[row], stones[row]).masked_fill(~mask[row], float("inf"))
+        torch.testing.assert_close(snapped[row], stones[row][d.argmin(1)])
+    # the sampler's x0 of every step but the last is moved onto the stones: where the stones that the
+    # plain samples aim at are removed, the snapped samples lie closer to the stones left
+    gen = lambda: torch.Generator().manual_seed(1)  # noqa: E731
+    plain = model.sample(batch, generator=gen())["targets"]
+    nearest = torch.cdist(plain, stones).argmin(-1)  # the stones the plain samples aim at, (3, 8)
+    aimed = torch.zeros_like(mask)
+    aimed.scatter_(1, nearest, True)
+    removed = {**batch, "stone_mask": mask & ~aimed}
+
+    def error(targets):
+        d = torch.cdist(targets, stones).masked_fill(~removed["stone_mask"].unsqueeze(1), float("inf"))
+        return d.min(-1).values.mean()
+
+    snap = model.sample(removed, generator=gen(), snap=True)["targets"]
+    assert error(snap) < error(model.sample(removed, generator=gen())["targets"])
+    assert torch.equal(model.sample(removed, generator=gen(), snap=True)["targets"], snap)
+
+
 @pytest.mark.parametrize("local_stones", [0, 2])
 @pytest.mark.parametrize("runtime", ["torchscript", "onnxruntime"])
 def test_each_denoiser_runtime_gives_the_eager_samples(runtime, local_stones):

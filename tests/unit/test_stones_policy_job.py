@@ -247,3 +247,16 @@ def test_the_planner_builds_its_denoiser_once_per_batch_size(tmp_path):
     assert PolicySearch(checkpoint=str(path), runtime="eager").denoiser(batch) is None
     with pytest.raises(ValueError, match="runtime"):
         PolicySearch(checkpoint=str(path), runtime="tensorrt")
+
+
+def test_snap_needs_a_diffusion_checkpoint(tmp_path):
+    from contactplan.learning.checkpoint import model_config_of, save_checkpoint
+    from contactplan.models.mlp import build
+    from contactplan.searchers.policy import PolicySearch
+
+    model = build()
+    path = save_checkpoint(
+        tmp_path / "m.pt", model_name="mlp", model_config=model_config_of(model), model=model
+    )
+    with pytest.raises(ValueError, match="^searcher.snap is true, .* not a diffusion model"):
+        PolicySearch(checkpoint=str(path), snap=True)
