@@ -46,7 +46,9 @@ guide: $(STAMP)
 # multigoal demonstrations on the training seed (each resumes where it stopped; multigoal: maps 0-59, then
 # maps 60-119, each in two joblib shards), then the six trainings.
 POLICY_RUN = OMP_NUM_THREADS=1 $(BIN)/python -m contactplan logger=none job.progress=false
-MULTIGOAL = $(POLICY_RUN) --multirun +experiment=stones_collect_multigoal job.n_maps=60 \
+# (--multirun goes before every override: argparse takes the overrides in one run of arguments)
+MULTIGOAL = OMP_NUM_THREADS=1 $(BIN)/python -m contactplan --multirun logger=none job.progress=false \
+  +experiment=stones_collect_multigoal job.n_maps=60 \
   hydra/launcher=joblib hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2
 policies: $(STAMP)
 	$(POLICY_RUN) +experiment=stones_collect_multimod hydra.run.dir=outputs/collect/stones_multimod
