@@ -43,17 +43,17 @@ guide: $(STAMP)
 	  job.export=checkpoints/cube_feasibility.pt
 
 # The locomotion policies that the stones_* policy experiments use (checkpoints/stones_*.pt): the multimod and
-# multigoal demonstrations on the training seed (each resumes where it stopped; multigoal: maps 0-59, then
-# maps 60-119, each in two joblib shards), then the six trainings.
+# multigoal demonstrations on the training seed (each resumes where it stopped; multigoal: maps 0-59, 60-119
+# and 120-239, each run in two joblib shards), then the six trainings.
 POLICY_RUN = OMP_NUM_THREADS=1 $(BIN)/python -m contactplan logger=none job.progress=false
 # (--multirun goes before every override: argparse takes the overrides in one run of arguments)
 MULTIGOAL = OMP_NUM_THREADS=1 $(BIN)/python -m contactplan --multirun logger=none job.progress=false \
-  +experiment=stones_collect_multigoal job.n_maps=60 \
-  hydra/launcher=joblib hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2
+  +experiment=stones_collect_multigoal hydra/launcher=joblib hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2
 policies: $(STAMP)
 	$(POLICY_RUN) +experiment=stones_collect_multimod hydra.run.dir=outputs/collect/stones_multimod
-	$(MULTIGOAL) hydra.sweep.dir=outputs/collect/stones_multigoal60
-	$(MULTIGOAL) job.first_map=60 hydra.sweep.dir=outputs/collect/stones_multigoal60_120
+	$(MULTIGOAL) job.n_maps=60 hydra.sweep.dir=outputs/collect/stones_multigoal60
+	$(MULTIGOAL) job.n_maps=60 job.first_map=60 hydra.sweep.dir=outputs/collect/stones_multigoal60_120
+	$(MULTIGOAL) job.n_maps=120 job.first_map=120 hydra.sweep.dir=outputs/collect/stones_multigoal120_240
 	$(POLICY_RUN) +experiment=stones_train_mlp job.export=checkpoints/stones_mlp_multimod.pt
 	$(POLICY_RUN) +experiment=stones_train_pointer_net job.export=checkpoints/stones_pointer_net_multimod.pt
 	$(POLICY_RUN) +experiment=stones_train_diffusion job.export=checkpoints/stones_unet1d_multimod.pt \
