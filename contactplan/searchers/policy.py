@@ -126,11 +126,6 @@ class PolicyPlanner:
         denoiser: Any = None,
         snap: bool = False,
     ) -> None:
-        if snap and not hasattr(model, "nearest_stones"):
-            raise ValueError(
-                f"searcher.snap: {type(model).__name__} is not a diffusion model (snap moves the denoised "
-                "stances of unet1d's sampler onto the stones)"
-            )
         self.model, self.terrain, self.robot = model, terrain, robot
         self.snap = snap
         self.generator, self.steps, self.max_calls = generator, steps, max_calls

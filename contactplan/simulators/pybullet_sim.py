@@ -239,11 +239,7 @@ class PyBulletSimulator(PyBulletOffscreen):
         self._require()
         if not self._stone_visuals:
             self._stone_visuals = True
-            bodies = list(self._stones_of_body.items())
-            for body, members in bodies:
-                self._client.removeBody(body)
-                del self._stones_of_body[body]
-                self._add_stone_body([i for i, _, _ in members])
+            self._rebuild_stone_bodies(set())
         return super().render(
             width=width, height=height, target=target, distance=distance, yaw=yaw, pitch=pitch
         )
@@ -253,8 +249,14 @@ class PyBulletSimulator(PyBulletOffscreen):
         one is rebuilt from its other cylinders."""
         self._require()
         gone = check_stone_indices(stones, len(self._scene[0]), "stones")
+        if gone:
+            self._rebuild_stone_bodies(gone)
+
+    def _rebuild_stone_bodies(self, gone: set[int]) -> None:
+        """Rebuild the stone bodies without the stones ``gone``: those that hold one of them, or every body
+        when ``gone`` is empty (to give them visual shapes)."""
         for body, members in list(self._stones_of_body.items()):
-            if gone.isdisjoint(i for i, _, _ in members):
+            if gone and gone.isdisjoint(i for i, _, _ in members):
                 continue
             self._client.removeBody(body)
             del self._stones_of_body[body]
