@@ -68,10 +68,15 @@ def synthetic_map(
     return arrays
 
 
-def write_stones(root: Path, *, maps: int = 5, samples: int = 40, seed: int = 0) -> Path:
-    """A dataset of ``maps`` shards (one per map) of ``samples`` samples each in ``root``."""
+def write_stones(
+    root: Path, *, maps: int = 5, samples: int = 40, seed: int = 0, collection_seed: int | None = None
+) -> Path:
+    """A dataset of ``maps`` shards (one per map) of ``samples`` samples each in ``root``; with
+    ``collection_seed``, the shards' meta names it as job collect's ``seed``."""
     rng = np.random.default_rng(seed)
     for m in range(maps):
         meta = {"n_stones": N_STONES, "frame": "base"}
+        if collection_seed is not None:
+            meta["seed"] = collection_seed
         write_shard(root, f"map{m:03d}", synthetic_map(rng, m, samples), meta=meta)
     return root

@@ -313,3 +313,111 @@ def load_or_sample_task(
     if cfg.get("task_file"):
         return comp.problem.load_task(cfg.task_file)
     return comp.problem.sample_task(np.random.default_rng(seq), seed=seed)
+
+
+# ------------------------------------------------------------------------- the dynamic environment
+
+
+class StoneRemover:
+    """An ``on_stance`` hook around another (a policy planner or a :class:`ReplanningExpert`): before each
+    of its calls it removes ``k`` stones drawn from ``candidates`` that are still available and not under
+    the current stance (the terrain's ``removed`` grows in place, so the planner's mask, the projection,
+    the success test and the simulated scene see it), then asks the planner. Nothing is removed once the
+    robot stands on the goal. ``removed`` lists the stones taken before each call."""
+
+    def __init__(self, planner: Any, terrain: Any, candidates: set, k: int, rng: np.random.Generator) -> None:
+        self.planner, self.terrain, self.k, self.rng = planner, terrain, k, rng
+        self.candidates = sorted(candidates)
+        self.removed: list[list[int]] = []
+
+    def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> Any:
+        if tuple(jumps[stance]) != tuple(self.terrain.goal):
+            here = set(jumps[stance])
+            avail = self.terrain.available
+            pool = [s for s in self.candidates if avail[s] and s not in here]
+            take = (
+                [int(s) for s in self.rng.choice(pool, size=min(self.k, len(pool)), replace=False)]
+                if pool
+                else []
+            )
+            self.terrain.removed = np.union1d(self.terrain.removed, take).astype(int)
+            self.removed.append(take)
+        return self.planner(stance, q, v, jumps)
+
+
+class ReplanningExpert:
+    """An ``on_stance`` hook that follows a plan and searches again whenever stones vanish from under it:
+    the expert of the recovery demonstrations and MCTS's own row in the dynamic environment.
+
+    At the start of each stance s, when a stone of the plan's stances after s has been removed (the
+    terrain's ``removed`` grows in place, e.g. by a :class:`StoneRemover` around this hook), the method's
+    search (``search_widening``) runs on the stones left with the current stance as the start and the
+    terrain's goal; the plan becomes the stances executed so far followed by the new search's. It then
+    reveals the next two stances and records a sample, as :class:`DemonstrationRecorder` does (the
+    target: the stances it reveals). A search that finds no plan ends the run where it stands (the hook
+    returns no stance).
+
+    The searches run on ``search_comp``, components of their own (their checker's simulator is another
+    than the one executing this run, which the check of each searched plan would reset).
+
+    Args:
+        search_comp: :class:`LocomotionComponents` for the searches (``build_locomotion`` once more).
+        terrain: the map executed (its ``removed`` read at every call).
+        plan: the plan to follow first (its start stance first; executed from the start alone).
+        rng: the searches' generator.
+
+    Attributes:
+        samples: the recorder's samples; searches, failed: searches run, and those that found no plan;
+        search_s: their time, s; failure: why the last search found no plan ("" while none failed).
+    """
+
+    def __init__(
+        self, search_comp: LocomotionComponents, terrain: Any, plan: list, rng: np.random.Generator
+    ) -> None:
+        from contactplan.problems.stepping_stones.encoding import DemonstrationRecorder
+
+        self.comp, self.terrain, self.rng = search_comp, terrain, rng
+        self.recorder = DemonstrationRecorder(terrain, search_comp.robot, plan=plan)
+        self.searches, self.failed, self.search_s = 0, 0, 0.0
+        self.failure = ""
+
+    @property
+    def samples(self) -> list[dict[str, np.ndarray]]:
+        return self.recorder.samples
+
+    @property
+    def plan(self) -> list[tuple[int, ...]]:
+        """The plan followed now (stances executed so far, then those it will take)."""
+        return list(self.recorder.plan or [])
+
+    def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
+        plan = self.plan
+        avail = self.terrain.available
+        if stance < len(plan) - 1 and not all(avail[i] for st in plan[stance + 1 :] for i in st):
+            ahead = self._search(tuple(int(i) for i in jumps[stance]))
+            if ahead is None:
+                return []
+            self.recorder.plan = [tuple(int(i) for i in s) for s in jumps[: stance + 1]] + ahead
+        return self.recorder(stance, q, v, jumps)
+
+    def _search(self, stance: tuple[int, ...]) -> list[tuple[int, ...]] | None:
+        """The stances after ``stance`` of a plan the search finds from it to the goal (None: none)."""
+        terrain = dataclasses.replace(self.terrain, start=stance)  # removed copied as it is now
+        task = self.comp.problem.task(terrain)
+        self.searches += 1
+        why = task.unreachable_reason()
+        if why:
+            self.failed += 1
+            self.failure = f"re-plan at {list(stance)}: unreachable ({why})"
+            return None
+        result = search_widening(task, self.comp, self.rng)
+        self.search_s += result.time_s
+        if result.status != "found" or result.state is None or not task.at_goal(result.state):
+            self.failed += 1
+            rejected = sum(e["gate"] is False for e in task.check_log)
+            self.failure = (
+                f"re-plan at {list(stance)}: no plan ({result.stopped_by}; {result.n_checks} checks, "
+                f"{rejected} rejected by the gate)"
+            )
+            return None
+        return [tuple(int(i) for i in s) for s in result.state[1:]]

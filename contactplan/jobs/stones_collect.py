@@ -24,7 +24,7 @@ from contactplan.registry import JOBS
 
 log = logging.getLogger(__name__)
 
-DATASETS = ("multigoal", "multimod")
+DATASETS = ("multigoal", "multimod", "recovery")
 # The multimod plans (paper sec. 4.1.1): grid moves (d_x, d_y) of the whole stance, one per jump, from the
 # start to the diagonal goal two nodes ahead and two to the left: straight then left, left then straight.
 MULTIMOD_PLANS = [[[1, 0], [1, 0], [0, 1], [0, 1]], [[0, 1], [0, 1], [1, 0], [1, 0]]]
@@ -47,6 +47,13 @@ class StonesCollectJobConfig:
     ``multimod``: one map (the problem config's; the experiment removes no stone), the goal
     ``multimod_goal`` grid nodes from the start, the plans of ``multimod_plans`` (grid moves of the whole
     stance per jump, after the in-place start jumps), each executed ``n_repeats`` times. One shard per plan.
+    ``recovery`` (ours, not the paper's): the maps, goals and plans of ``multigoal``, each plan executed
+    ``n_repeats`` times while ``removed_per_jump`` of its stones (not the start's, not the goal's, not under
+    the feet) vanish before every jump, as in the dynamic environment of sec. 4.1.2; whenever a stone of
+    the plan followed is gone, the method searches again from the current stance
+    (``jobs.locomotion.ReplanningExpert``) and the run follows the new plan. The samples' targets are the
+    stances the run then takes, their stone masks the stones left: demonstrations of how to react when
+    the planned footholds vanish. One shard per (map, goal); its meta lists each run's removals.
 
     Perturbation of each execution: the initial base position by U(-base_offset, base_offset) in x and y,
     its velocity by U(-base_velocity, base_velocity) m/s (linear) and U(-base_spin, base_spin) rad/s
@@ -72,6 +79,7 @@ class StonesCollectJobConfig:
     # how the executor learns the plan: all (from the start) or two (the next two stances at each stance
     # start, as the policy planner gives them: the recorded states are those the policy meets)
     reveal: str = "two"
+    removed_per_jump: int = 2  # recovery: stones of the plan removed before every jump
     shard: int = 0  # this run does the units u with u % n_shards == shard
     n_shards: int = 1
     progress: bool = True
@@ -82,7 +90,20 @@ class StonesCollectJobConfig:
         one_of(self, "reveal", ("all", "two"))
         counts(self, "n_maps", "n_goals", "n_paths", "path_searches", "n_repeats", "n_shards")
         at_least(
-            self, 0, "shard", "first_map", "base_offset", "base_velocity", "base_spin", "foothold_offset"
+            self,
+            0,
+            "shard",
+            "first_map",
+            "removed_per_jump",
+            "base_offset",
+            "base_velocity",
+            "base_spin",
+            "foothold_offset",
+        )
+        require(
+            self.dataset != "recovery" or self.reveal == "two",
+            "reveal",
+            "must be two for dataset recovery (its expert reveals the next two stances, as a policy does)",
         )
         require(self.shard < self.n_shards, "shard", f"must be in [0, n_shards = {self.n_shards})")
         require(bool(self.dataset_dir), "dataset_dir", "is empty: give the dataset folder")
@@ -171,6 +192,60 @@ def execute_demonstrations(
     return {key: np.stack([s[key] for s in kept]) for key in kept[0]}, runs
 
 
+def execute_recovery(
+    comp: Any,
+    search_comp: Any,
+    terrain: Any,
+    plans: list[list[tuple[int, ...]]],
+    job: StonesCollectJobConfig,
+    rng: Any,
+) -> tuple[dict[str, np.ndarray], list[dict[str, Any]]]:
+    """``job.n_repeats`` perturbed executions of each plan in which ``job.removed_per_jump`` of the plan's
+    stones vanish before every jump and the method searches again (``ReplanningExpert`` on
+    ``search_comp``); the samples of those that reach the goal (``execute_demonstrations``' fields).
+
+    Returns:
+        (the samples stacked per field; empty when no execution succeeded), one row per execution (path,
+        repeat, success, reason, samples, removed: the stones taken before each jump, searches).
+    """
+    import dataclasses
+
+    from contactplan.jobs.locomotion import ReplanningExpert, StoneRemover
+
+    executor = comp.checker.executor
+    kept: list[dict[str, np.ndarray]] = []
+    runs = []
+    for p, jumps in enumerate(plans):
+        pool = {int(i) for stance in jumps for i in stance} - set(terrain.start) - set(terrain.goal)
+        for r in range(job.n_repeats):
+            live = dataclasses.replace(terrain, removed=terrain.removed.copy())  # stones vanish from it
+            expert = ReplanningExpert(search_comp, live, jumps, np.random.default_rng(rng.integers(2**62)))
+            remover = StoneRemover(expert, live, pool, job.removed_per_jump, rng)
+            # room for the stances of the plans searched again (a perturbation offsets stance i by row i)
+            perturbation = _perturbation(job, rng, len(jumps) + 10)
+            result = executor.run(
+                live, jumps[:1], comp.solver, on_stance=remover, perturbation=perturbation, goal=terrain.goal
+            )
+            success = bool(result.success) and tuple(result.jumps[-1]) == tuple(terrain.goal)
+            runs.append(
+                {
+                    "path": p,
+                    "repeat": r,
+                    "success": success,
+                    "reason": expert.failure or result.reason,  # where a search found no plan, why
+                    "samples": len(expert.samples) if success else 0,
+                    "removed": remover.removed,
+                    "searches": expert.searches,
+                }
+            )
+            if success:
+                for sample in expert.samples:
+                    kept.append({**sample, "path": np.int32(p), "repeat": np.int32(r)})
+    if not kept:
+        return {}, runs
+    return {key: np.stack([s[key] for s in kept]) for key in kept[0]}, runs
+
+
 def find_paths(
     comp: Any, terrain: Any, job: StonesCollectJobConfig, seed: np.random.SeedSequence
 ) -> tuple[list[list[tuple[int, ...]]], dict[str, Any]]:
@@ -227,6 +302,9 @@ def stones_collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[s
             "checker", f"is {cfg.checker.name!r}: demonstrations are executions in physics (checker=physics)"
         )
     comp = build_locomotion(cfg)
+    # the recovery runs search again while they execute: on components of their own (a check resets its
+    # simulator, the one executing the run)
+    search_comp = build_locomotion(cfg) if job.dataset == "recovery" else None
     root = Path(job.dataset_dir)
     if job.dataset == "multimod":
         units = [(0, 0, p) for p in range(len(job.multimod_plans))]
@@ -285,7 +363,10 @@ def stones_collect_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[s
                 return {"status": "no goal", "samples": 0, "plans": 0, "executions": 0, "successes": 0}
             terrain = terrain_with_goal(terrain, goals[order[g]])
             plans, stats = find_paths(comp, terrain, job, seq)
-        samples, runs = execute_demonstrations(comp, terrain, plans, job, rng)
+        if job.dataset == "recovery":
+            samples, runs = execute_recovery(comp, search_comp, terrain, plans, job, rng)
+        else:
+            samples, runs = execute_demonstrations(comp, terrain, plans, job, rng)
         successes = sum(r["success"] for r in runs)
         failures = Counter(r["reason"] for r in runs if not r["success"])
         row = {

@@ -20,7 +20,13 @@ import numpy as np
 from omegaconf import DictConfig
 
 from contactplan.config import ConfigError, at_least, counts, make_config, one_of, require
-from contactplan.jobs.locomotion import LocomotionComponents, build_locomotion, plan_stones_task
+from contactplan.jobs.locomotion import (
+    LocomotionComponents,
+    ReplanningExpert,
+    StoneRemover,
+    build_locomotion,
+    plan_stones_task,
+)
 from contactplan.jobs.stones_collect import MULTIMOD_PLANS, shifted_stance
 from contactplan.jobs.trials import task_seed, write_table
 from contactplan.registry import JOBS
@@ -28,6 +34,8 @@ from contactplan.registry import JOBS
 log = logging.getLogger(__name__)
 
 EXPERIMENTS = ("multimod", "static_env", "dynamic_env", "policy_latency")
+#: dynamic_env's row of the method itself (job.mcts_replan): MCTS searching again whenever stones vanish
+MCTS_REPLAN = "MCTS (re-plan)"
 DEFAULT_POLICIES = {"Diffusion": "checkpoints/stones_unet1d_multigoal.pt"}
 
 
@@ -47,7 +55,8 @@ class StonesPolicyJobConfig:
     ``dynamic_env``: ``dynamic_maps`` maps with a diagonal goal that MCTS solves, ``dynamic_trials`` runs
     each; before every jump ``removed_per_jump`` stones of MCTS's plan (not under the feet, not the goal)
     are removed: they vanish from the simulated scene, are masked for the policy and are never a foothold
-    after (a foot on one is off the stones).
+    after (a foot on one is off the stones). With ``mcts_replan`` the method itself is a row too: it
+    follows its plan and searches again from the current stance whenever a stone of the plan vanishes.
     ``policy_latency``: per step count of ``sampling_steps``, the p50 / p95 time of one policy call (batch
     1, one torch thread) over ``latency_repeats`` calls on recorded inputs, eager and TorchScript, and
     success on ``latency_goals`` of the static unseen goals.
@@ -83,6 +92,9 @@ class StonesPolicyJobConfig:
     dynamic_maps: int = 5
     dynamic_trials: int = 10
     removed_per_jump: int = 2
+    # dynamic_env: also the method itself, searching again from the current stance whenever a stone of its
+    # plan vanishes (ReplanningExpert; the row MCTS_REPLAN)
+    mcts_replan: bool = False
     latency_repeats: int = 100
     latency_goals: int = 10
     progress: bool = True
@@ -92,7 +104,8 @@ class StonesPolicyJobConfig:
         one_of(self, "experiment", EXPERIMENTS)
         # a label set to null is left out (job.policies.MLP=null: a run without it)
         object.__setattr__(self, "policies", {k: v for k, v in self.policies.items() if v is not None})
-        require(len(self.policies) >= 1, "policies", "is empty: give {label: checkpoint file}")
+        alone = self.experiment == "dynamic_env" and self.mcts_replan  # MCTS's row needs no policy
+        require(len(self.policies) >= 1 or alone, "policies", "is empty: give {label: checkpoint file}")
         for label, path in self.policies.items():
             require(
                 bool(path), f"policies.{label}", "is empty: give a checkpoint file (or null to leave it out)"
@@ -393,32 +406,6 @@ def _static_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[li
     return rows, _metrics("static_env", summary, ("policy", "split"))
 
 
-class StoneRemover:
-    """An ``on_stance`` hook around a policy's: before each policy call it removes ``k`` stones drawn from
-    ``candidates`` that are still available and not under the current stance (the terrain's ``removed``
-    grows in place, so the policy's mask, the projection, the success test and the simulated scene
-    see it), then asks the policy."""
-
-    def __init__(self, planner: Any, terrain: Any, candidates: set, k: int, rng: np.random.Generator) -> None:
-        self.planner, self.terrain, self.k, self.rng = planner, terrain, k, rng
-        self.candidates = sorted(candidates)
-        self.removed: list[list[int]] = []
-
-    def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> Any:
-        if tuple(jumps[stance]) != tuple(self.terrain.goal):
-            here = set(jumps[stance])
-            avail = self.terrain.available
-            pool = [s for s in self.candidates if avail[s] and s not in here]
-            take = (
-                [int(s) for s in self.rng.choice(pool, size=min(self.k, len(pool)), replace=False)]
-                if pool
-                else []
-            )
-            self.terrain.removed = np.union1d(self.terrain.removed, take).astype(int)
-            self.removed.append(take)
-        return self.planner(stance, q, v, jumps)
-
-
 def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[list[dict], dict[str, float]]:
     import torch
 
@@ -437,10 +424,12 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
     if not goals:
         raise RuntimeError("dynamic_env: MCTS solved no diagonal goal on the maps tried")
     executor = comp.checker.executor
+    # MCTS's own row: the searches run on components of their own (their checks reset a simulator)
+    search_comp = build_locomotion(cfg) if job.mcts_replan else None
+    labels = [*job.policies, *([MCTS_REPLAN] if job.mcts_replan else [])]
     rows = []
-    for label, checkpoint in job.policies.items():
-        pcomp = _policy_comp(comp, label, checkpoint, None, job)
-        model = pcomp.searcher.model
+    for label in labels:
+        pcomp = None if label == MCTS_REPLAN else _policy_comp(comp, label, job.policies[label], None, job)
         for g, (task, plan) in enumerate(goals):
             # the stones MCTS's plan steps on, but for the start and the goal: those that get removed
             stones = {int(i) for stance in plan["jumps"] for i in stance}
@@ -448,49 +437,55 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
             for t in range(job.dynamic_trials):
                 terrain = dataclasses.replace(task.terrain, removed=task.terrain.removed.copy())
                 rng = np.random.default_rng(task_seed(cfg.seed, 11, g * 1000 + t))
-                live = comp.problem.task(terrain)  # the task on the stones left as they are removed
-                planner = PolicyPlanner(
-                    model,
-                    terrain,
-                    comp.robot,
-                    generator=torch.Generator().manual_seed(int(rng.integers(2**62))),
-                    steps=None,
-                    max_calls=job.max_calls,
-                    candidates=job.candidates,
-                    valid_jump=live.valid_jump,  # on the stones left
-                    legs_ok=pcomp.searcher.legs_check(task, terrain),  # among the stones left
-                    on_invalid=pcomp.searcher.cfg.on_invalid,
-                    next_stances=live.next_stances if job.projection == "stance" else None,
-                    denoiser=pcomp.searcher.denoiser,
-                    snap=pcomp.searcher.cfg.snap,
-                )
+                planner_seed = int(rng.integers(2**62))  # then the removals: the same draws for every row
+                if pcomp is None:
+                    first = [tuple(int(i) for i in s) for s in plan["jumps"]]
+                    planner: Any = ReplanningExpert(
+                        search_comp, terrain, first, np.random.default_rng(planner_seed)
+                    )
+                else:
+                    live = comp.problem.task(terrain)  # the task on the stones left as they are removed
+                    planner = PolicyPlanner(
+                        pcomp.searcher.model,
+                        terrain,
+                        comp.robot,
+                        generator=torch.Generator().manual_seed(planner_seed),
+                        steps=None,
+                        max_calls=job.max_calls,
+                        candidates=job.candidates,
+                        valid_jump=live.valid_jump,  # on the stones left
+                        legs_ok=pcomp.searcher.legs_check(task, terrain),  # among the stones left
+                        on_invalid=pcomp.searcher.cfg.on_invalid,
+                        next_stances=live.next_stances if job.projection == "stance" else None,
+                        denoiser=pcomp.searcher.denoiser,
+                        snap=pcomp.searcher.cfg.snap,
+                    )
                 remover = StoneRemover(planner, terrain, stones, job.removed_per_jump, rng)
                 with torch.inference_mode():
                     result = executor.run(
                         terrain, [terrain.start], comp.solver, on_stance=remover, goal=terrain.goal
                     )
                 success = bool(result.success) and tuple(result.jumps[-1]) == tuple(terrain.goal)
-                errors = (
-                    np.concatenate([c["projection_m"] for c in planner.calls])
-                    if planner.calls
-                    else np.zeros(1)
-                )
+                calls = getattr(planner, "calls", None)  # MCTS steps on the stones: no projection
+                errors = np.concatenate([c["projection_m"] for c in calls]) if calls else np.zeros(1)
                 rows.append(
                     {
                         "policy": label,
                         "goal": g,
                         "trial": t,
                         "success": success,
-                        "reason": result.reason,
+                        # MCTS's row: a run that ends where a search found no plan says why
+                        "reason": getattr(planner, "failure", "") or result.reason,
                         "jumps": len(result.jumps) - 1,
                         "removed": sum(len(r) for r in remover.removed),
                         "plan": " ".join("-".join(str(i) for i in s) for s in canonical(result.jumps)),
                         "projection_mm_mean": 1e3 * float(errors.mean()),
                         "projection_mm_max": 1e3 * float(errors.max()),
+                        "searches": getattr(planner, "searches", ""),
                     }
                 )
     summary = []
-    for label in job.policies:
+    for label in labels:
         mine = [r for r in rows if r["policy"] == label]
         summary.append(
             {
@@ -615,6 +610,7 @@ RUN_COLUMNS = [
     "new",
     "jumps",
     "removed",
+    "searches",
     "policy_calls",
     "latency_ms_median",
     "projection_mm_mean",

@@ -8,7 +8,7 @@ import logging
 import math
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -71,6 +71,9 @@ class TrainJobConfig:
     model: Any = None  # the model node (name: and its parameters), built by MODELS with path job.model
     loss: str | None = None  # policy_value | feasibility | stance_regression | pointer | diffusion
     dataset_dir: str = "outputs/datasets/cube"
+    # the stepping-stone losses: more datasets of the same collection seed trained on with dataset_dir (e.g.
+    # the recovery demonstrations beside the multigoal ones); their maps are split with dataset_dir's
+    extra_dataset_dirs: list[str] = field(default_factory=list)
     subset: str | None = None  # all | labelled | feasible (None: the loss's: feasible / all)
     # the policy target (loss policy_value): policy_plans, the next modes of the feasible checked plans below
     # the state; policy, the normalised visit counts (SPEC, the paper's)
@@ -149,6 +152,11 @@ class TrainJobConfig:
             ok, "limit_val_batches", f"must be a fraction in (0, 1] or a number of batches >= 1, got {v!r}"
         )
         require(bool(self.dataset_dir), "dataset_dir", "is empty: give the dataset folder")
+        require(
+            not self.extra_dataset_dirs or self.loss in STONES_LOSSES,
+            "extra_dataset_dirs",
+            f"is for the stepping-stone losses ({', '.join(STONES_LOSSES)}), not loss {self.loss!r}",
+        )
 
 
 def plot_curves(metrics_csv: Path, out: Path, *, best_epoch: int | None = None) -> Path | None:
@@ -460,6 +468,7 @@ def _train_stones(
 
     data = StonesDataModule(
         job.dataset_dir,
+        extra_roots=job.extra_dataset_dirs,
         val_fraction=job.val_fraction,
         batch_size=job.batch_size,
         seed=seed,
@@ -531,6 +540,7 @@ def _train_stones(
     meta = {
         "loss": job.loss,
         "dataset_dir": str(Path(job.dataset_dir).resolve()),
+        "extra_dataset_dirs": [str(Path(d).resolve()) for d in job.extra_dataset_dirs],
         "dataset_meta": data.meta,
         "split_by": data.split_by,
         "train_groups": data.train_groups,

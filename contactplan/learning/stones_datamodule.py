@@ -130,8 +130,13 @@ class StonesDataModule(pl.LightningDataModule):
     gets a new random order of its stones (SPEC: the order is shuffled every epoch; an LSTM over the
     stones depends on it); the validation batches one fixed-seed order each (the same every epoch).
 
+    Several datasets (``extra_roots`` beside ``root``, e.g. the multigoal and the recovery demonstrations)
+    are read as one: they must come from the same collection seed, so that a map id names the same map in
+    each, and a map's samples go to the same split whichever dataset holds them.
+
     Args:
         root: the dataset folder.
+        extra_roots: more dataset folders trained on with it (each read whole).
         val_fraction: the fraction of maps (or runs) held out, in (0, 1).
         batch_size: rows per batch.
         seed: the split's and the shuffling's seed.
@@ -144,6 +149,7 @@ class StonesDataModule(pl.LightningDataModule):
         self,
         root: str | Path,
         *,
+        extra_roots: Sequence[str | Path] = (),
         val_fraction: float = 0.2,
         batch_size: int = 64,
         seed: int = 0,
@@ -157,6 +163,7 @@ class StonesDataModule(pl.LightningDataModule):
         if not 0.0 <= stone_dropout < 1.0:
             raise ValueError(f"stone_dropout must be in [0, 1), got {stone_dropout!r}")
         self.root = Path(root)
+        self.roots = [self.root, *(Path(r) for r in extra_roots)]
         self.val_fraction = float(val_fraction)
         self.batch_size = int(batch_size)
         self.seed = int(seed)
@@ -174,14 +181,31 @@ class StonesDataModule(pl.LightningDataModule):
     def setup(self, stage: str | None = None) -> None:
         if self.train_set is not None:
             return
-        dataset = ShardDataset(self.root, shards=self.shard_names)
-        missing = sorted({*STONES_FIELDS, "map"} - set(dataset.fields))
-        if missing:
-            raise ValueError(f"dataset {self.root} lacks the fields {missing} (has {sorted(dataset.fields)})")
-        maps = dataset.arrays("map").astype(np.int64)
+        if self.shard_names is not None and len(self.roots) > 1:
+            raise ValueError("shards names shards of one dataset: give no extra_roots with it")
+        datasets = [ShardDataset(self.root, shards=self.shard_names)]
+        datasets += [ShardDataset(root) for root in self.roots[1:]]
+        for root, data in zip(self.roots, datasets, strict=True):
+            missing = sorted({*STONES_FIELDS, "map"} - set(data.fields))
+            if missing:
+                raise ValueError(f"dataset {root} lacks the fields {missing} (has {sorted(data.fields)})")
+        seeds = [data.shards[0]["meta"].get("seed") for data in datasets]
+        if len(set(seeds)) > 1:
+            listed = ", ".join(f"{root}: {seed}" for root, seed in zip(self.roots, seeds, strict=True))
+            raise ValueError(
+                f"datasets of different collection seeds ({listed}): their map ids name other maps"
+            )
+
+        def arrays(name: str) -> np.ndarray:
+            return np.concatenate([data.arrays(name) for data in datasets])
+
+        dataset = datasets[0]
+        maps = arrays("map").astype(np.int64)
         if len(np.unique(maps)) >= 2:
             keys = np.array([f"map{m}" for m in maps])
         else:
+            if len(datasets) > 1:
+                raise ValueError(f"datasets {self.roots} hold one map: a split by run reads one dataset")
             self.split_by = "run"
             lacking = [f for f in RUN_FIELDS if f not in dataset.fields]
             if lacking:
@@ -196,7 +220,7 @@ class StonesDataModule(pl.LightningDataModule):
         self.train_groups, self.val_groups = split_tasks(groups, self.val_fraction, self.seed)
         in_val = np.isin(keys, self.val_groups)
         tensors = {
-            f: torch.from_numpy(np.ascontiguousarray(dataset.arrays(f))).to(dtype)
+            f: torch.from_numpy(np.ascontiguousarray(arrays(f))).to(dtype)
             for f, dtype in STONES_FIELDS.items()
         }
         self.train_set = TensorRows({f: t[torch.from_numpy(~in_val)] for f, t in tensors.items()})
@@ -204,7 +228,7 @@ class StonesDataModule(pl.LightningDataModule):
         self.meta = dict(dataset.shards[0]["meta"])
         log.info(
             "stones data %s: split by %s, %d train / %d val samples (%d / %d groups)",
-            self.root,
+            " + ".join(str(r) for r in self.roots),
             self.split_by,
             len(self.train_set),
             len(self.val_set),

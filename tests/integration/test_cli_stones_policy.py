@@ -3,6 +3,7 @@ files pass the independent plan check."""
 
 from __future__ import annotations
 
+import csv
 import json
 from pathlib import Path
 
@@ -91,6 +92,46 @@ def test_multigoal_demonstrations_start_at_first_map(tmp_path: Path) -> None:
     assert {p.stem for p in (tmp_path / "d").glob("*.npz")} <= {"map007_goal0", "map008_goal0"}
 
 
+def test_recovery_demonstrations_step_around_the_stones_that_vanish(tmp_path: Path) -> None:
+    """A recovery run (map 5 of the training seed, its first goal): stones of the plan vanish before every
+    jump; each sample masks the stones gone by then and its targets stand on none of them."""
+    data = tmp_path / "recovery"
+    run_contactplan(
+        "+experiment=stones_collect_recovery",
+        "job.first_map=5",
+        "job.n_maps=1",
+        "job.n_goals=1",
+        "job.n_repeats=2",
+        f"job.dataset_dir={data}",
+        "job.progress=false",
+        run_dir=tmp_path / "collect",
+    )
+    (meta,) = [json.loads(p.read_text())["meta"] for p in data.glob("*.json")]
+    assert meta["dataset"] == "recovery" and len(meta["executions"]) == 2
+    samples = ShardDataset(data)
+    assert len(samples) == sum(e["samples"] for e in meta["executions"]) > 0
+    removed_in_plan = {i for e in meta["executions"] for take in e["removed"] for i in take}
+    assert removed_in_plan and removed_in_plan <= {i for stance in meta["plans"][0] for i in stance}
+    for i in range(len(samples)):
+        row = samples[i]
+        run = meta["executions"][int(row["repeat"])]
+        assert run["success"]
+        gone = [s for take in run["removed"][: int(row["jump"]) + 1] for s in take]
+        assert not row["stone_mask"][gone].any()
+        assert not set(gone) & set(row["target_index"].tolist())
+
+
+def test_recovery_demonstrations_reveal_two_stances(tmp_path: Path) -> None:
+    run = run_contactplan(
+        "+experiment=stones_collect_recovery",
+        "job.reveal=all",
+        f"job.dataset_dir={tmp_path / 'd'}",
+        run_dir=tmp_path / "run",
+        check=False,
+    )
+    assert run.returncode != 0 and "job.reveal" in run.stderr
+
+
 def test_demonstrations_need_the_physics_checker(tmp_path: Path) -> None:
     run = run_contactplan(
         "+experiment=stones_collect_multimod",
@@ -101,3 +142,27 @@ def test_demonstrations_need_the_physics_checker(tmp_path: Path) -> None:
     )
     assert run.returncode != 0
     assert "checker" in run.stderr and "checker=physics" in run.stderr
+
+
+def test_dynamic_env_runs_mcts_searching_again_as_stones_vanish(tmp_path: Path) -> None:
+    """The dynamic environment with MCTS's own row (no policy): every trial loses stones before its jumps
+    and either reaches the goal or says why it stopped (a search that found no plan names the stance)."""
+    run = run_contactplan(
+        "+experiment=stones_dynamic_env",
+        "job.mcts_replan=true",
+        "job.policies.Diffusion=null",
+        "job.policies.Diffusion-local=null",
+        "job.dynamic_maps=1",
+        "job.dynamic_trials=2",
+        "job.progress=false",
+        run_dir=tmp_path / "dyn",
+    )
+    summary = (run.run_dir / "dynamic_env.csv").read_text().splitlines()
+    assert summary[0].startswith("policy,goals,trials,success_rate,removed_per_trial")
+    assert summary[1].startswith("MCTS (re-plan),1,2,")
+    with (run.run_dir / "runs.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 2
+    for row in rows:
+        assert int(row["removed"]) >= 2 and int(row["searches"]) >= 1  # the first removal hits the plan
+        assert row["success"] == "True" or row["reason"], row

@@ -55,6 +55,23 @@ def test_the_split_is_by_map_and_reproducible(dataset: Path):
     np.testing.assert_allclose(high, train_targets.max(0), rtol=0, atol=1e-6)
 
 
+def test_datasets_of_one_collection_seed_are_read_as_one_and_split_by_map(tmp_path: Path):
+    """E.g. the multigoal and the recovery demonstrations of the same maps: every sample of both is used,
+    and a map's samples fall into the same split whichever dataset holds them."""
+    first = write_stones(tmp_path / "a", maps=5, samples=40, seed=0, collection_seed=7)
+    second = write_stones(tmp_path / "b", maps=4, samples=10, seed=1, collection_seed=7)
+    alone = _module(first, val_fraction=0.4, seed=3)
+    both = _module(first, extra_roots=[second], val_fraction=0.4, seed=3)
+    assert len(both.train_set) + len(both.val_set) == 5 * 40 + 4 * 10
+    assert (both.train_groups, both.val_groups) == (alone.train_groups, alone.val_groups)
+    val_maps = [int(g.removeprefix("map")) for g in both.val_groups]
+    n_val = 40 * len(val_maps) + 10 * sum(m < 4 for m in val_maps)
+    assert len(both.val_set) == n_val
+    other = write_stones(tmp_path / "c", maps=2, samples=10, collection_seed=8)
+    with pytest.raises(ValueError, match="different collection seeds"):
+        _module(first, extra_roots=[other])
+
+
 def test_training_batches_reshuffle_the_stones_and_keep_the_targets(dataset: Path):
     data = _module(dataset, batch_size=16, seed=1)
     first = list(data.train_dataloader())

@@ -4,7 +4,8 @@ the dynamic environment."""
 import numpy as np
 import pytest
 
-from contactplan.jobs.stones_policy import StoneRemover, canonical
+from contactplan.jobs.locomotion import StoneRemover
+from contactplan.jobs.stones_policy import canonical
 from contactplan.problems.stepping_stones.encoding import encode_sample
 from contactplan.problems.stepping_stones.terrain import generate_terrain
 
