@@ -74,6 +74,7 @@ class TrainJobConfig:
     # the stepping-stone losses: more datasets of the same collection seed trained on with dataset_dir (e.g.
     # the recovery demonstrations beside the multigoal ones); their maps are split with dataset_dir's
     extra_dataset_dirs: list[str] = field(default_factory=list)
+    extra_dataset_repeats: int = 1  # each training sample of extra_dataset_dirs this many times per epoch
     subset: str | None = None  # all | labelled | feasible (None: the loss's: feasible / all)
     # the policy target (loss policy_value): policy_plans, the next modes of the feasible checked plans below
     # the state; policy, the normalised visit counts (SPEC, the paper's)
@@ -129,7 +130,7 @@ class TrainJobConfig:
         require(
             0.0 < self.val_fraction < 1.0, "val_fraction", f"must be in (0, 1), got {self.val_fraction!r}"
         )
-        counts(self, "batch_size", "max_epochs")
+        counts(self, "batch_size", "max_epochs", "extra_dataset_repeats")
         if self.patience is not None:
             counts(self, "patience")
         require(
@@ -469,6 +470,7 @@ def _train_stones(
     data = StonesDataModule(
         job.dataset_dir,
         extra_roots=job.extra_dataset_dirs,
+        extra_repeats=job.extra_dataset_repeats,
         val_fraction=job.val_fraction,
         batch_size=job.batch_size,
         seed=seed,
@@ -541,6 +543,7 @@ def _train_stones(
         "loss": job.loss,
         "dataset_dir": str(Path(job.dataset_dir).resolve()),
         "extra_dataset_dirs": [str(Path(d).resolve()) for d in job.extra_dataset_dirs],
+        "extra_dataset_repeats": job.extra_dataset_repeats,
         "dataset_meta": data.meta,
         "split_by": data.split_by,
         "train_groups": data.train_groups,

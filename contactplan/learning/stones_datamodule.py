@@ -137,6 +137,8 @@ class StonesDataModule(pl.LightningDataModule):
     Args:
         root: the dataset folder.
         extra_roots: more dataset folders trained on with it (each read whole).
+        extra_repeats: how many times each training sample of ``extra_roots`` is in the training set (an
+            epoch then sees it so many times; validation: once).
         val_fraction: the fraction of maps (or runs) held out, in (0, 1).
         batch_size: rows per batch.
         seed: the split's and the shuffling's seed.
@@ -150,6 +152,7 @@ class StonesDataModule(pl.LightningDataModule):
         root: str | Path,
         *,
         extra_roots: Sequence[str | Path] = (),
+        extra_repeats: int = 1,
         val_fraction: float = 0.2,
         batch_size: int = 64,
         seed: int = 0,
@@ -164,6 +167,9 @@ class StonesDataModule(pl.LightningDataModule):
             raise ValueError(f"stone_dropout must be in [0, 1), got {stone_dropout!r}")
         self.root = Path(root)
         self.roots = [self.root, *(Path(r) for r in extra_roots)]
+        if extra_repeats < 1:
+            raise ValueError(f"extra_repeats must be >= 1, got {extra_repeats!r}")
+        self.extra_repeats = int(extra_repeats)
         self.val_fraction = float(val_fraction)
         self.batch_size = int(batch_size)
         self.seed = int(seed)
@@ -223,7 +229,11 @@ class StonesDataModule(pl.LightningDataModule):
             f: torch.from_numpy(np.ascontiguousarray(arrays(f))).to(dtype)
             for f, dtype in STONES_FIELDS.items()
         }
-        self.train_set = TensorRows({f: t[torch.from_numpy(~in_val)] for f, t in tensors.items()})
+        # the training rows; those of the extra datasets extra_repeats times (each epoch sees them so often)
+        source = np.repeat(np.arange(len(datasets)), [len(data) for data in datasets])
+        repeats = np.where(source > 0, self.extra_repeats, 1) * ~in_val
+        train_rows = torch.from_numpy(np.repeat(np.arange(len(keys)), repeats))
+        self.train_set = TensorRows({f: t[train_rows] for f, t in tensors.items()})
         self.val_set = TensorRows({f: t[torch.from_numpy(in_val)] for f, t in tensors.items()})
         self.meta = dict(dataset.shards[0]["meta"])
         log.info(

@@ -67,6 +67,11 @@ def test_datasets_of_one_collection_seed_are_read_as_one_and_split_by_map(tmp_pa
     val_maps = [int(g.removeprefix("map")) for g in both.val_groups]
     n_val = 40 * len(val_maps) + 10 * sum(m < 4 for m in val_maps)
     assert len(both.val_set) == n_val
+    # the extra dataset's training samples three times over, validation unchanged
+    tripled = _module(first, extra_roots=[second], extra_repeats=3, val_fraction=0.4, seed=3)
+    n_extra_train = 10 * sum(m < 4 for m in range(5) if f"map{m}" in both.train_groups)
+    assert len(tripled.train_set) == len(both.train_set) + 2 * n_extra_train
+    assert len(tripled.val_set) == len(both.val_set)
     other = write_stones(tmp_path / "c", maps=2, samples=10, collection_seed=8)
     with pytest.raises(ValueError, match="different collection seeds"):
         _module(first, extra_roots=[other])
