@@ -527,7 +527,7 @@ def _train_stones(
         model_name,
         n_params,
         job.loss,
-        job.dataset_dir,
+        " + ".join([job.dataset_dir, *job.extra_dataset_dirs]),
         len(data.train_set),
         len(data.val_set),
         data.split_by,
