@@ -15,8 +15,16 @@ defaults:
 name: stones_collect_multimod
 # Training seeds: apart from the seeds the policy experiments are evaluated on; never evaluate here.
 seed: 3000
+# The shipped policies' gait and search: their demonstrations ran at a 0.23 m CoM height, before the
+# planner's defaults moved to 0.25 m, a 0.31 m gate reach and pruned failures (README "Solo12 on stepping
+# stones"); collections and policy experiments keep them so that data and checkpoints agree.
+checker:
+  gait:
+    com_height: 0.23
 problem:
   n_removed: 0
+  gate_leg_reach: 0.30
+  prune_failed: null
 job:
   dataset: multimod
   dataset_dir: outputs/datasets/stones/multimod

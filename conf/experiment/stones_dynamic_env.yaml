@@ -11,10 +11,18 @@ defaults:
   - override /method: stones_mcts
   - _self_
 name: stones_dynamic_env
+# The shipped policies' gait and search: their demonstrations ran at a 0.23 m CoM height, before the
+# planner's defaults moved to 0.25 m, a 0.31 m gate reach and pruned failures (README "Solo12 on stepping
+# stones"); collections and policy experiments keep them so that data and checkpoints agree.
+checker:
+  gait:
+    com_height: 0.23
 problem:
   n_removed: 12
   alpha_xy: 0.0
   alpha_h: 0.0
+  gate_leg_reach: 0.30
+  prune_failed: null
 job:
   experiment: dynamic_env
   policies:  # beside the default Diffusion (checkpoints/stones_unet1d_multigoal.pt, the paper's U-Net)

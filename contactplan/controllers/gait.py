@@ -56,8 +56,8 @@ class JumpGait:
     period: float = 0.5
     stance_fraction: float = 0.4
     knot_dt: float = 0.05
-    # SPEC: 0.27; this URDF stands with its CoM 0.21 m above the feet, and 0.23 measured best (README).
-    com_height: float = 0.23
+    # SPEC: 0.27; this URDF stands with its CoM 0.21 m above the feet; 0.25 measured best (README).
+    com_height: float = 0.25
     swing_height: float = 0.045
     mu: float = 0.8
     force_bounds: tuple[float, float, float] = (0.15, 0.15, 0.3)

@@ -41,6 +41,9 @@ class ExecutionResult:
             the simulated time (simulated_s) and the real-time factor (simulated / wall time).
         frames: RGB frames (H, W, 3) uint8 from the simulator's offscreen renderer, when asked for.
         jumps: the stances executed (the plan given, as ``on_stance`` changed it).
+        failed_stance: index in ``jumps`` of the stance a failed run was standing on or flying to when it
+            stopped (None for a success or a timeout): the run up to its failure depends on the plan's
+            stances up to this one and on the MPC's look-ahead beyond it.
     """
 
     success: bool
@@ -56,6 +59,7 @@ class ExecutionResult:
     frames: list[np.ndarray] = field(default_factory=list)
     detail: str = ""
     jumps: list[tuple[int, int, int, int]] = field(default_factory=list)
+    failed_stance: int | None = None
 
     @property
     def feasible(self) -> bool:
@@ -486,6 +490,10 @@ class JumpMPCExecutor:
         samples.append([(step + 1) * dt, *q[:7]])
         stones_now = self._stones_under(terrain, robot.foot_positions(q))
         leading = int(np.argmin(reached)) if not reached.all() else len(jumps)
+        failed_stance = None
+        if not success and reason != "timeout":
+            s_fail, in_stance_fail, _ = gait.phase(t, len(jumps))
+            failed_stance = int(s_fail) if in_stance_fail else min(int(s_fail) + 1, len(jumps) - 1)
         wall = time.perf_counter() - wall0
         return ExecutionResult(
             success=success,
@@ -514,6 +522,7 @@ class JumpMPCExecutor:
             frames=frames,
             detail=detail,
             jumps=jumps,
+            failed_stance=failed_stance,
         )
 
     def _references(self, footholds: np.ndarray, dt: float, inertia: np.ndarray) -> _References:

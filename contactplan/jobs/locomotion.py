@@ -180,13 +180,18 @@ def plan_stones_task(
 def search_widening(task: Any, comp: LocomotionComponents, rng: np.random.Generator) -> Any:
     """Search ``task``; when the search checked every plan within the horizon and none passed, widen the
     horizon by one jump (``task.widen_horizon``) and search again on what is left of the budget (a plan
-    checked before is not checked again). Returns one ``SearchResult`` over all the rounds."""
+    checked before is not checked again). Returns one ``SearchResult`` over all the rounds; where none
+    found a plan, its state is the last round's best plan at the goal (its check says why it failed),
+    else the last round's best state."""
     searcher = comp.searcher
     budget = getattr(searcher, "budget", None)
     checks, iterations, elapsed, rounds, check_time = 0, 0, 0.0, 0, 0.0
+    at_goal = None  # the latest round's result whose best state is a plan at the goal
     try:
         while True:
             result = searcher.search(task, comp.solver, rng=rng)
+            if result.state is not None and task.at_goal(result.state):
+                at_goal = result
             rounds += 1
             checks += result.n_checks
             iterations += result.n_iterations
@@ -208,6 +213,10 @@ def search_widening(task: Any, comp: LocomotionComponents, rng: np.random.Genera
         if budget is not None:
             searcher.budget = budget
     stats = {**result.stats, "rounds": float(rounds), "check_time_s": check_time}
+    last_at_goal = result.state is not None and task.at_goal(result.state)
+    if at_goal is not None and result.status != "found" and not last_at_goal:
+        # a later round checked nothing new at the goal (its plans were checked or pruned before)
+        result = dataclasses.replace(result, state=at_goal.state, evaluation=at_goal.evaluation)
     return dataclasses.replace(result, n_checks=checks, n_iterations=iterations, time_s=elapsed, stats=stats)
 
 

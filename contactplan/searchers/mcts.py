@@ -130,6 +130,7 @@ class MCTS:
         best: tuple[float, Hashable | None] = (-math.inf, None)
         found: Hashable | None = None
         it = 0
+        pruned_prefix = getattr(problem, "pruned_prefix", None)  # optional: prefixes a check made terminal
 
         def check(state: Hashable) -> float:
             nonlocal best, found, n_checks
@@ -152,6 +153,7 @@ class MCTS:
                 break
             it += 1
             node = self._select(root, problem, rng)
+            evaluated = len(cache)
             if node.exhausted:  # every plan below it has been checked: nothing left to simulate there
                 self._mark_exhausted(node.parent)
                 continue
@@ -176,6 +178,8 @@ class MCTS:
                         value = max(value, leaf_value)
                     node = child
             self._backup(node, value)
+            if pruned_prefix is not None and len(cache) > evaluated:
+                self._prune(node, pruned_prefix(node.state))
 
         if isinstance(getattr(self.model, "stats", None), dict):
             stats["model_time_s"] = self._model_time() - model_t0
@@ -351,6 +355,18 @@ class MCTS:
             if node.children and all(c.exhausted for c in node.children.values()):
                 node.exhausted = True
             node = node.parent
+
+    def _prune(self, node: Node, length: int | None) -> None:
+        """Mark exhausted the node on the path to ``node`` whose state has ``length`` stances: a check
+        showed that no plan through it can pass (the problem's ``pruned_prefix``); its ancestors follow
+        when all their children are exhausted."""
+        if length is None:
+            return
+        while node.parent is not None and len(node.state) > length:
+            node = node.parent
+        if len(node.state) == length and node.parent is not None:
+            node.exhausted = True
+            self._mark_exhausted(node.parent)
 
     @staticmethod
     def _mark_exhausted(node: Node | None) -> None:

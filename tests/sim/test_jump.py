@@ -56,6 +56,7 @@ def test_jumps_in_place_and_stands(check: PhysicsCheck, terrain) -> None:
     jumps = [terrain.start] * 3
     result = check.check(terrain, jumps, CentroidalADMM())
     assert result.success, result.reason
+    assert result.failed_stance is None
     assert result.stances_reached == 3 and result.final_feet_stones == list(terrain.start)
     # The flights are ballistic as planned: the CoM apex above the standing height is about g t_f^2 / 8
     # (11 cm for a 0.3 s flight); tracking the semi-implicit model's positions gave about 20 cm.
@@ -94,6 +95,7 @@ def test_a_foot_off_its_stone_stops_the_run_at_once(check: PhysicsCheck, terrain
     assert "foot FL" in early.detail and f"stone {jumps[3][0]} in stance 3" in early.detail
     touchdown = 3 * check.gait.period
     assert touchdown < early.duration_s <= touchdown + 0.1
+    assert early.failed_stance == 3  # the stance it landed on: the search prunes the plans through it
     executor = check.executor
     try:
         executor.stop_off_stone = False

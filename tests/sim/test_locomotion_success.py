@@ -103,6 +103,7 @@ def test_a_shin_strike_between_two_checks_fails(backend: Any, robot: Solo12, ter
     assert result.duration_s == pytest.approx(BETWEEN * backend.dt)
     assert "FL_LOWER_LEG" in result.detail and f"stone {stone}" in result.detail
     assert "t = 0.012 s" in result.detail
+    assert result.failed_stance == 0  # in the first stance
 
 
 def test_a_foot_below_the_stones_between_two_checks_fails(backend: Any, robot: Solo12, terrain) -> None:

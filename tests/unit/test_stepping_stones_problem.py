@@ -328,3 +328,46 @@ def test_plan_json_names_missing_keys():
         gait = {k: v for k, v in GAIT.items() if k != "mu"}
         reported = {"found": True, "solve_time_s": 1, "dynamic_checks": 1, "planner": "x"}
         plan_json(task, jumps, reported=reported, robot_mass=2.98, gait=gait)
+
+
+@dataclasses.dataclass
+class FailedRun:
+    feasible: bool
+    score: float
+    failed_stance: int | None
+    time_s: float = 0.0
+
+
+class FailsAtStance:
+    """A stand-in for the physics check whose every run fails while landing on stance ``at`` of the jump
+    list (the first searched stance for ``at`` = 2), as a leg striking the stone it lands on does."""
+
+    def __init__(self, at: int) -> None:
+        self.at, self.calls = at, []
+
+    def check(self, terrain, jumps, solver):
+        self.calls.append([tuple(s) for s in jumps])
+        return FailedRun(feasible=False, score=0.0, failed_stance=self.at)
+
+
+@pytest.mark.parametrize("prune_failed", [None, 0, 1])
+def test_a_failure_prunes_every_plan_through_its_stance(prune_failed):
+    # The stance graph's defaults (shape filter, graph reward, the fewest jumps): many plans share each
+    # first stance (plans up to one jump longer than the fewest). A run that fails on stance j makes the
+    # plans through j + prune_failed unsearched.
+    checker = FailsAtStance(at=2)
+    task = SteppingStonesProblem(prune_failed=prune_failed, gate="off", max_extra_jumps=1).sample_task(
+        np.random.default_rng(3), seed=3
+    )
+    task.checker = checker
+    search = MCTS(budget=40, rollout_depth=1, unvisited="greedy", exploration=0.5, time_limit_s=60)
+    result = search.search(task, None, rng=np.random.default_rng(0))
+    assert result.status == "no_plan" and checker.calls
+    prefixes = [tuple(c[2 : 3 + (prune_failed or 0)]) for c in checker.calls]
+    if prune_failed is None:  # the search keeps checking plans through stances that already failed
+        assert len(set(prefixes)) < len(prefixes)
+    else:
+        assert len(set(prefixes)) == len(prefixes)  # no prefix checked twice
+        assert all(task.is_terminal((task.terrain.start, *p)) for p in prefixes)
+        if result.stopped_by == "exhausted":  # every first stance failed: nothing is left to search
+            assert len(set(c[2] for c in checker.calls)) == len(task.actions(task.root()))

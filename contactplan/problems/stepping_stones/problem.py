@@ -75,6 +75,7 @@ class SteppingStonesTask:
     graph_scale: str = "start"
     gate: str = "off"
     gate_budget: int | None = 0
+    prune_failed: int | None = None
     checker: Any = None
     robot: Any = None
     gate_checker: Any = None
@@ -88,6 +89,8 @@ class SteppingStonesTask:
     _rewards: dict[Stance, float] = field(default_factory=dict, repr=False)
     _graph: StanceGraph | None = field(default=None, repr=False)
     _evaluated: dict[tuple[Stance, ...], Evaluation] = field(default_factory=dict, repr=False)
+    #: states (plan prefixes) that failed in physics: terminal and infeasible (``prune_failed``)
+    failed_prefixes: set[State] = field(default_factory=set, repr=False)
 
     def __post_init__(self) -> None:
         ter = self.terrain
@@ -116,6 +119,8 @@ class SteppingStonesTask:
 
     def is_terminal(self, state: State) -> bool:
         if self.at_goal(state) or self.n_jumps(state) >= self.max_jumps:
+            return True
+        if self.failed_prefixes and state in self.failed_prefixes:
             return True
         return not self.actions(state)
 
@@ -189,7 +194,7 @@ class SteppingStonesTask:
         Raises:
             RuntimeError: the task has no checker.
         """
-        if not self.at_goal(state):
+        if not self.at_goal(state):  # a dead end, the horizon or a prefix that failed in physics
             return Evaluation(
                 reward=-self.reward_weight, feasible=False, solution=None, time_s=0.0, checked=False
             )
@@ -251,6 +256,8 @@ class SteppingStonesTask:
                 self.timing[f"checker_{key}"] = self.timing.get(f"checker_{key}", 0.0) + float(value)
         feasible = bool(result.feasible)
         entry.update(feasible=feasible, reason=getattr(result, "reason", ""), check_s=wall)
+        if not feasible:
+            self._prune_failed(state, result)
         reward = self.reward_weight if feasible else self._failure_reward(result)
         time_s = float(getattr(result, "time_s", wall)) + (t1 - t0)
         self.checks_run += 1
@@ -261,6 +268,28 @@ class SteppingStonesTask:
             "dynamic check %d: %d jumps, %s%s in %.2f s", self.checks_run, len(state), verdict, why, wall
         )
         return Evaluation(reward=reward, feasible=feasible, solution=result, time_s=time_s)
+
+    def _prune_failed(self, state: State, result: Any) -> None:
+        """With ``prune_failed`` = k, a plan that failed in physics at stance j of its jump list (the
+        checker's ``failed_stance``: the stance it stood on or flew to) makes its prefix through stance
+        j + k terminal and infeasible: the rollout up to the failure depends on the stances up to j and,
+        through the MPC's look-ahead, on the next ones, so every plan that shares that prefix would repeat
+        it (k = 0 assumes the look-ahead does not change the failure; larger k prunes less). The prefix
+        keeps at least one searched stance. The search's tree marks it exhausted (``pruned_prefix``)."""
+        failed = getattr(result, "failed_stance", None)
+        if self.prune_failed is None or failed is None:
+            return
+        # jump list index j is state index j - start_repeats + 1 (the start repeats open the list)
+        length = max(int(failed) + self.prune_failed - self.start_repeats + 2, 2)
+        if length < len(state):
+            self.failed_prefixes.add(tuple(state[:length]))
+
+    def pruned_prefix(self, state: State) -> int | None:
+        """The length of the shortest prefix of ``state`` that a physics failure made terminal (None: none)."""
+        for length in range(2, len(state) + 1):
+            if tuple(state[:length]) in self.failed_prefixes:
+                return length
+        return None
 
     def _failure_reward(self, result: Any) -> float:
         if self.terminal_reward != "shaped":
@@ -458,7 +487,8 @@ class SteppingStonesConfig(TerrainParams):
     # a plan goes to the checker only if the whole-plan centroidal ADMM and the legs' reach pass
     # (enforce); audit: both judge every plan, the checker decides (measures their agreement); off
     gate: str = "enforce"
-    gate_leg_reach: float | None = 0.30  # m, hip-to-foot distance the gate allows in stance (null: off)
+    # m, hip-to-foot distance the gate allows in stance (null: off; the legs are 0.32 m long)
+    gate_leg_reach: float | None = 0.31
     # m, least leg-to-stone clearance the gate allows in stance (null: not checked; CentroidalCheckConfig)
     # (0.03 m: on the 40 benchmark maps of seed 0 it rejected 156 plans, all of which failed in physics)
     gate_leg_clearance: float | None = 0.03
@@ -466,6 +496,9 @@ class SteppingStonesConfig(TerrainParams):
     # later ones do, so that a search whose plans the gate all rejects still ends on its budget. 0: each
     # counts (on the 4 randomised maps of seed 0 that no plan solves, 200 found no plan either)
     gate_budget: int | None = 0
+    # after a plan fails in physics at stance j, the plans sharing its stances through j + prune_failed
+    # are pruned (null: none; SteppingStonesTask._prune_failed)
+    prune_failed: int | None = 0
     jump_cost: float = 0.1  # m added to each jump's length in the graph distance: fewer jumps first
     twist_cost: float = 2.0  # weight of a jump's twist (feet moving unevenly) in the graph distance
     # plans at most this many jumps longer than the fewest from the start (null: up to max_jumps)
@@ -487,6 +520,8 @@ class SteppingStonesConfig(TerrainParams):
         at_least(self, 0, "jump_cost", "twist_cost")
         gb = self.gate_budget
         require(gb is None or gb >= 0, "gate_budget", f"must be >= 0 or null, got {gb!r}")
+        pf = self.prune_failed
+        require(pf is None or pf >= 0, "prune_failed", f"must be >= 0 (stances) or null, got {pf!r}")
         extra = self.max_extra_jumps
         require(extra is None or extra >= 0, "max_extra_jumps", f"must be >= 0 or null, got {extra!r}")
         reach = self.gate_leg_reach
@@ -569,6 +604,8 @@ class SteppingStonesProblem:
             (None: none counts; the searcher's other limits end the search).
         gate_leg_clearance: m, the least clearance between a stance leg and another stone that the gate
             allows (None: not checked; ``CentroidalCheck.leg_clearance``).
+        prune_failed: after a plan fails in physics at stance j (the stance it stood on or flew to), the
+            plans that share its stances through j + prune_failed are pruned (None: off).
         checker: the dynamic feasibility check, ``check(terrain, jumps, solver)`` returning an object with
             ``feasible``, ``score`` and ``time_s`` (runtime dependency).
         robot: the robot model (runtime dependency, kept for the checker; unused by the search).
@@ -606,6 +643,7 @@ class SteppingStonesProblem:
             "graph_scale": cfg.graph_scale,
             "gate": cfg.gate,
             "gate_budget": cfg.gate_budget,
+            "prune_failed": cfg.prune_failed,
         }
         self.checker, self.robot = checker, robot
         self.gate_checker = _gate_checker(checker, robot, cfg) if cfg.gate != "off" else None
