@@ -172,6 +172,30 @@ def test_when_every_plan_of_fewest_jumps_fails_the_horizon_grows_by_one():
     assert comp.searcher.budget == 50  # restored
 
 
+def test_a_widened_search_whose_plans_all_failed_reports_its_last_plan_at_the_goal():
+    # Every plan fails on its first searched stance (a leg strike at landing, say): with the failures
+    # pruned, every plan of fewest jumps goes in a few checks, and the wider round's plans start with the
+    # same pruned stances, so it checks none. The result is still a plan at the goal, with its failure.
+    from contactplan.jobs.locomotion import search_widening
+
+    class FailsOnFirstStance(AnyPlan):
+        def check(self, terrain, jumps, solver):
+            super().check(terrain, jumps, solver)
+            return dataclasses.make_dataclass("R", ["feasible", "score", "time_s", "failed_stance"])(
+                False, 0.0, 0.0, 2
+            )
+
+    checker = FailsOnFirstStance()
+    task = SteppingStonesProblem(checker=checker, prune_failed=0).task(_flat())
+    comp = dataclasses.make_dataclass("C", ["searcher", "solver"])(
+        MCTS(budget=50, rollout_depth=1, unvisited="greedy"), None
+    )
+    result = search_widening(task, comp, np.random.default_rng(0))
+    assert result.status == "no_plan" and result.stats["rounds"] >= 2
+    assert len({c[2] for c in checker.calls}) == len(checker.calls) < 50  # each first stance once
+    assert task.at_goal(result.state) and not result.evaluation.feasible
+
+
 def test_a_twisted_jump_costs_more_than_a_rigid_one():
     from contactplan.problems.stepping_stones.reach import jump_weights
 

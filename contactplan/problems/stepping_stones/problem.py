@@ -285,7 +285,7 @@ class SteppingStonesTask:
             self.failed_prefixes.add(tuple(state[:length]))
 
     def pruned_prefix(self, state: State) -> int | None:
-        """The length of the shortest prefix of ``state`` that a physics failure made terminal (None: none)."""
+        """Length of the shortest prefix of ``state`` that a physics failure made terminal (None: none)."""
         for length in range(2, len(state) + 1):
             if tuple(state[:length]) in self.failed_prefixes:
                 return length
