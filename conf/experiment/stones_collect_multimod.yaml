@@ -16,14 +16,15 @@ name: stones_collect_multimod
 # Training seeds: apart from the seeds the policy experiments are evaluated on; never evaluate here.
 seed: 3000
 # The shipped policies' gait and search: their demonstrations ran at a 0.23 m CoM height, before the
-# planner's defaults moved to 0.25 m, a 0.31 m gate reach and pruned failures (README "Solo12 on stepping
-# stones"); collections and policy experiments keep them so that data and checkpoints agree.
+# planner's defaults moved to 0.25 m, a 0.31 m gate reach, the gate's fallback and pruned failures
+# (README "Solo12 on stepping stones"); collections and policy experiments keep them, their data's.
 checker:
   gait:
     com_height: 0.23
 problem:
   n_removed: 0
   gate_leg_reach: 0.30
+  gate_fallback: null
   prune_failed: null
 job:
   dataset: multimod

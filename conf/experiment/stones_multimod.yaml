@@ -13,14 +13,15 @@ defaults:
   - _self_
 name: stones_multimod
 # The shipped policies' gait and search: their demonstrations ran at a 0.23 m CoM height, before the
-# planner's defaults moved to 0.25 m, a 0.31 m gate reach and pruned failures (README "Solo12 on stepping
-# stones"); collections and policy experiments keep them so that data and checkpoints agree.
+# planner's defaults moved to 0.25 m, a 0.31 m gate reach, the gate's fallback and pruned failures
+# (README "Solo12 on stepping stones"); collections and policy experiments keep them, their data's.
 checker:
   gait:
     com_height: 0.23
 problem:
   n_removed: 0
   gate_leg_reach: 0.30
+  gate_fallback: null
   prune_failed: null
 job:
   experiment: multimod

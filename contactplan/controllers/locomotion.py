@@ -12,6 +12,7 @@ import numpy as np
 
 from contactplan.config import at_least, configure, positive, require
 from contactplan.controllers.gait import JumpGait
+from contactplan.plans.stepping_stones import GOAL_XY_TOL_M
 
 log = logging.getLogger(__name__)
 
@@ -22,13 +23,14 @@ class ExecutionResult:
 
     Attributes:
         success: the test of SPEC.md passed (the feet stood on the goal stones for ``success_checks``
-            consecutive checks; at no simulator step a non-foot contact or a foot below a third of the
-            stone height).
+            consecutive checks, the base within the plan format's 0.1 m (xy) of the goal stones' centre;
+            at no simulator step a non-foot contact or a foot below a third of the stone height).
         reason: "success", or why the run stopped: "non-foot contact", "foot below stones", "fell",
             "foot off its stone", "timeout", "controller". Every failure but "timeout" stops the run at the
             step (or check) where it became certain.
         detail: what stopped a failed run and when, e.g. "FL_LOWER_LEG touched stone 41 at t = 1.203 s";
-            empty for a success or a timeout.
+            empty for a success, and for a timeout unless the feet ended on the goal with the base too far
+            from its centre.
         feasible: same as ``success`` (the verdict the search reads).
         score: fraction of the plan's stances on which the robot stood as planned, in [0, 1].
         duration_s: simulated time, s.
@@ -267,6 +269,7 @@ class JumpMPCExecutor:
         reached = np.zeros(len(jumps), dtype=bool)
         peak = 0.0
         reason, detail = "timeout", ""
+        off_centre = ""  # at the last check: the feet on the goal, the base too far from its centre
         success = False
         t_sim = t_mpc = t_wbc = 0.0
         solves = converged = 0
@@ -482,7 +485,16 @@ class JumpMPCExecutor:
             stones_now = self._stones_under(terrain, feet_now)
             if in_stance and tuple(stones_now) == tuple(jumps[stance]):
                 reached[stance] = True
-            on_goal = on_goal + 1 if set(stones_now) == set(goal) and None not in stones_now else 0
+            feet_on_goal = set(stones_now) == set(goal) and None not in stones_now
+            # the plan format's test of the final base position (contactplan.plans.stepping_stones)
+            base_off = float(np.linalg.norm(q[:2] - terrain.stones[list(goal), :2].mean(axis=0)))
+            on_goal = on_goal + 1 if feet_on_goal and base_off <= GOAL_XY_TOL_M else 0
+            off_centre = (
+                f"feet on the goal stones, the base {base_off:.3f} m (xy) from their centre"
+                f" (> {GOAL_XY_TOL_M} m) at t = {t:.3f} s"
+                if feet_on_goal and base_off > GOAL_XY_TOL_M
+                else ""
+            )
             if on_goal >= self.success_checks:
                 success, reason = True, "success"
                 break
@@ -490,6 +502,8 @@ class JumpMPCExecutor:
         samples.append([(step + 1) * dt, *q[:7]])
         stones_now = self._stones_under(terrain, robot.foot_positions(q))
         leading = int(np.argmin(reached)) if not reached.all() else len(jumps)
+        if reason == "timeout":
+            detail = off_centre
         failed_stance = None
         if not success and reason != "timeout":
             s_fail, in_stance_fail, _ = gait.phase(t, len(jumps))

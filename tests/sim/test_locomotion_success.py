@@ -114,3 +114,17 @@ def test_a_foot_below_the_stones_between_two_checks_fails(backend: Any, robot: S
     assert result.reason == "foot below stones", result.detail
     assert result.duration_s == pytest.approx((BETWEEN + 1) * backend.dt)
     assert "t = 0.013 s" in result.detail
+
+
+def test_the_base_must_end_where_the_plan_format_wants_it(
+    backend: Any, robot: Solo12, terrain, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    # Standing on the start stones succeeds (test_jump); with the plan format's tolerance on the final base
+    # position (0.1 m) shrunk to 0 (the base stands microns from the stones' centre), the same run times
+    # out and says where the base stood.
+    import contactplan.controllers.locomotion as locomotion
+
+    monkeypatch.setattr(locomotion, "GOAL_XY_TOL_M", 0.0)
+    result = _run(robot, terrain, backend)
+    assert not result.success and result.reason == "timeout" and result.failed_stance is None
+    assert result.detail.startswith("feet on the goal stones, the base ") and "(> 0.0 m)" in result.detail

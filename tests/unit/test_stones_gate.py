@@ -155,3 +155,16 @@ def test_the_first_gate_budget_rejections_are_free():
     second = task.evaluate((START, (49, 47, 31, 29), NEAR), CentroidalADMM())  # another plan, same goal
     assert not first.feasible and not first.checked  # within the gate budget
     assert not second.feasible and second.checked and task.gate_rejections == 2
+
+
+def test_after_gate_fallback_rejections_physics_decides():
+    physics = Physics(feasible=True)
+    task = SteppingStonesProblem(checker=physics, gate="enforce", gate_fallback=1).task(_map(raise_goal=0.8))
+    first = task.evaluate((START, NEAR), CentroidalADMM())
+    assert not first.feasible and physics.calls == [] and task.gate_rejections == 1
+    second = task.evaluate((START, (49, 47, 31, 29), NEAR), CentroidalADMM())  # the gate rejects it too
+    assert second.feasible and len(physics.calls) == 1 and task.gate_rejections == 1
+    assert (task.check_log[1]["gate"], task.check_log[1]["feasible"]) == (False, True)
+    assert _check_counts(task)["gate_fail_check_pass"] == 1
+    with pytest.raises(ValueError, match="^gate_fallback "):
+        SteppingStonesProblem(gate_fallback=-1)

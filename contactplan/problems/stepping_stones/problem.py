@@ -75,6 +75,7 @@ class SteppingStonesTask:
     graph_scale: str = "start"
     gate: str = "off"
     gate_budget: int | None = 0
+    gate_fallback: int | None = None
     prune_failed: int | None = None
     checker: Any = None
     robot: Any = None
@@ -228,7 +229,8 @@ class SteppingStonesTask:
             entry.update(gate=bool(g.feasible), gate_reason=getattr(g, "reason", ""), gate_s=g.time_s)
             entry.update({f"gate_{k}": v for k, v in (getattr(g, "stats", None) or {}).items()})
             self.timing["gate_s"] = self.timing.get("gate_s", 0.0) + float(g.time_s)
-            if not g.feasible and self.gate == "enforce":
+            overruled = self.gate_fallback is not None and self.gate_rejections >= self.gate_fallback
+            if not g.feasible and self.gate == "enforce" and not overruled:
                 self.checks_run += 1
                 self.gate_rejections += 1
                 log.info(
@@ -496,6 +498,10 @@ class SteppingStonesConfig(TerrainParams):
     # later ones do, so that a search whose plans the gate all rejects still ends on its budget. 0: each
     # counts (on the 4 randomised maps of seed 0 that no plan solves, 200 found no plan either)
     gate_budget: int | None = 0
+    # after this many gate rejections on a map, plans the gate rejects go to the checker as well: the
+    # gate's leg model is an approximation, and physics decides where it rejects everything (null: never;
+    # 10 chosen on seeds 6-8 of the benchmark, README)
+    gate_fallback: int | None = 10
     # after a plan fails in physics at stance j, the plans sharing its stances through j + prune_failed
     # are pruned (null: none; SteppingStonesTask._prune_failed)
     prune_failed: int | None = 0
@@ -520,6 +526,8 @@ class SteppingStonesConfig(TerrainParams):
         at_least(self, 0, "jump_cost", "twist_cost")
         gb = self.gate_budget
         require(gb is None or gb >= 0, "gate_budget", f"must be >= 0 or null, got {gb!r}")
+        gf = self.gate_fallback
+        require(gf is None or gf >= 0, "gate_fallback", f"must be >= 0 (rejections) or null, got {gf!r}")
         pf = self.prune_failed
         require(pf is None or pf >= 0, "prune_failed", f"must be >= 0 (stances) or null, got {pf!r}")
         extra = self.max_extra_jumps
@@ -604,6 +612,8 @@ class SteppingStonesProblem:
             (None: none counts; the searcher's other limits end the search).
         gate_leg_clearance: m, the least clearance between a stance leg and another stone that the gate
             allows (None: not checked; ``CentroidalCheck.leg_clearance``).
+        gate_fallback: after this many gate rejections on a map, the plans the gate rejects go to the
+            checker too (None: never).
         prune_failed: after a plan fails in physics at stance j (the stance it stood on or flew to), the
             plans that share its stances through j + prune_failed are pruned (None: off).
         checker: the dynamic feasibility check, ``check(terrain, jumps, solver)`` returning an object with
@@ -643,6 +653,7 @@ class SteppingStonesProblem:
             "graph_scale": cfg.graph_scale,
             "gate": cfg.gate,
             "gate_budget": cfg.gate_budget,
+            "gate_fallback": cfg.gate_fallback,
             "prune_failed": cfg.prune_failed,
         }
         self.checker, self.robot = checker, robot
