@@ -492,11 +492,10 @@ class SteppingStonesConfig(TerrainParams):
     # m, hip-to-foot distance the gate allows in stance (null: off; the legs are 0.32 m long)
     gate_leg_reach: float | None = 0.31
     # m, least leg-to-stone clearance the gate allows in stance (null: not checked; CentroidalCheckConfig)
-    # (0.03 m: on the 40 benchmark maps of seed 0 it rejected 156 plans, all of which failed in physics)
+    # (the benchmark's gate.md: its confusion matrix against physics)
     gate_leg_clearance: float | None = 0.03
     # gate rejections per map that do not count against the search's budget of checks (they take ms);
-    # later ones do, so that a search whose plans the gate all rejects still ends on its budget. 0: each
-    # counts (on the 4 randomised maps of seed 0 that no plan solves, 200 found no plan either)
+    # later ones do, so that a search whose plans the gate all rejects still ends on its budget (0: all)
     gate_budget: int | None = 0
     # after this many gate rejections on a map, plans the gate rejects go to the checker as well: the
     # gate's leg model is an approximation, and physics decides where it rejects everything (null: never;
