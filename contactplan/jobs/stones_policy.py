@@ -337,6 +337,12 @@ def _training_goals(job: Any, seed: int) -> list[tuple[Any, set, str]]:
     from contactplan.problems.stepping_stones.terrain import load_terrain
 
     root = Path(job.train_dataset)
+    if not root.is_dir():
+        raise ConfigError(
+            "job.train_dataset",
+            f"{root} does not exist: collect it (make policies, or +experiment=stones_collect_multigoal) "
+            "or set job.train_replays=0",
+        )
     entries = [e for e in dataset_manifest(root) if e.get("meta", {}).get("terrain_file")]
     if not entries:
         raise ConfigError("job.train_dataset", f"{root} has no stones_collect shards with their maps")
@@ -350,6 +356,7 @@ def _training_goals(job: Any, seed: int) -> list[tuple[Any, set, str]]:
 
 
 def _static_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[list[dict], dict[str, float]]:
+    replays = _training_goals(job, cfg.seed) if job.train_replays else []  # before the searches: its errors
     unseen = _unseen_goals(comp, cfg, job, run_dir, range(job.n_maps))
     rows: list[dict] = []
     for label, checkpoint in job.policies.items():
@@ -359,7 +366,6 @@ def _static_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[li
             row.update(policy=label, split="unseen", map=ref["map"], goal=ref["goal"], new="")
             row["plan_file"] = _save(plan, run_dir / "plans" / label / "unseen" / f"goal_{k:03d}.json")
             rows.append(row)
-        replays = _training_goals(job, cfg.seed) if job.train_replays else []
         for k, (terrain, known, shard) in enumerate(replays):
             row, plan, _ = _episode(
                 comp.problem.task(terrain), pcomp, np.random.default_rng(task_seed(cfg.seed, 9, k))

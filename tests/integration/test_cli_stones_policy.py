@@ -166,3 +166,14 @@ def test_dynamic_env_runs_mcts_searching_again_as_stones_vanish(tmp_path: Path) 
     for row in rows:
         assert int(row["removed"]) >= 2 and int(row["searches"]) >= 1  # the first removal hits the plan
         assert row["success"] == "True" or row["reason"], row
+
+
+def test_static_env_without_its_training_data_names_the_key_before_searching(tmp_path: Path) -> None:
+    run = run_contactplan(
+        "+experiment=stones_static_env",
+        f"job.train_dataset={tmp_path / 'missing'}",
+        run_dir=tmp_path / "run",
+        check=False,
+    )
+    assert run.returncode != 0 and "job.train_dataset" in run.stderr and "job.train_replays=0" in run.stderr
+    assert "dynamic check" not in run.stdout + run.stderr  # no MCTS search ran first
