@@ -187,9 +187,12 @@ def execute_demonstrations(
                         {**sample, "path": np.int32(p), "repeat": np.int32(r), "jump": sample["jump"]}
                     )
             runs[-1]["samples"] = len(recorder.samples) if result.success else 0
-    if not kept:
-        return {}, runs
-    return {key: np.stack([s[key] for s in kept]) for key in kept[0]}, runs
+    return _stacked(kept), runs
+
+
+def _stacked(kept: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """The kept samples stacked per field ({} when none was kept)."""
+    return {key: np.stack([s[key] for s in kept]) for key in kept[0]} if kept else {}
 
 
 def execute_recovery(
@@ -241,9 +244,7 @@ def execute_recovery(
             if success:
                 for sample in expert.samples:
                     kept.append({**sample, "path": np.int32(p), "repeat": np.int32(r)})
-    if not kept:
-        return {}, runs
-    return {key: np.stack([s[key] for s in kept]) for key in kept[0]}, runs
+    return _stacked(kept), runs
 
 
 def find_paths(

@@ -188,7 +188,7 @@ class StonesDataModule(pl.LightningDataModule):
         if self.train_set is not None:
             return
         if self.shard_names is not None and len(self.roots) > 1:
-            raise ValueError("shards names shards of one dataset: give no extra_roots with it")
+            raise ValueError("shards selects shards of root alone: give no extra_roots with it")
         datasets = [ShardDataset(self.root, shards=self.shard_names)]
         datasets += [ShardDataset(root) for root in self.roots[1:]]
         for root, data in zip(self.roots, datasets, strict=True):
