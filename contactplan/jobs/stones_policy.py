@@ -74,7 +74,8 @@ class StonesPolicyJobConfig:
     # with candidates > 1, prefer those whose stances pass the gate's leg reach and clearance at rest
     # (searcher=policy's check_legs)
     check_legs: bool = True
-    # with candidates > 1 and none valid: stay (jump in place, draw again) or closest (searcher=policy's)
+    # with candidates > 1 and none valid: stay (jump in place, draw again), closest or first_jump
+    # (searcher=policy's on_invalid)
     on_invalid: str = "stay"
     # stone (each foot onto its nearest stone, the paper's) or stance (searcher=policy's projection)
     projection: str = "stone"

@@ -14,6 +14,9 @@ from contactplan.models.latency import RUNTIMES
 from contactplan.problems.base import Evaluation, SearchResult
 from contactplan.registry import SEARCHERS
 
+#: searcher.on_invalid's choices (see PolicySearchConfig)
+ON_INVALID = ("stay", "closest", "first_jump")
+
 __all__ = ["PolicyPlanner", "PolicySearch", "PolicySearchConfig"]
 
 
@@ -38,8 +41,9 @@ class PolicySearchConfig:
     max_calls: int = 12
     candidates: int = 1
     check_legs: bool = True
-    # with candidates > 1 and none obeying the jump rules: stay (jump in place; the next call draws again,
-    # within max_calls) or closest (execute the one of least projection error)
+    # with candidates > 1 and none whose two jumps obey the jump rules: stay (jump in place; the next call
+    # draws again, within max_calls), closest (execute the one of least projection error) or first_jump
+    # (the one of least error whose first jump obeys them, holding that stance as its second; none: stay)
     on_invalid: str = "stay"
     # stone: each predicted foot onto its nearest available stone (the paper's); stance: each predicted
     # stance onto the nearest whole stance one jump away under the search's kinematic rules
@@ -65,9 +69,9 @@ class PolicySearchConfig:
         limit = self.time_limit_s
         require(limit is None or limit > 0, "time_limit_s", f"must be > 0 or null, got {limit!r}")
         require(
-            self.on_invalid in ("stay", "closest"),
+            self.on_invalid in ON_INVALID,
             "on_invalid",
-            f"must be stay or closest, got {self.on_invalid!r}",
+            f"must be one of {ON_INVALID}, got {self.on_invalid!r}",
         )
         require(
             self.projection in ("stone", "stance"),
@@ -92,8 +96,10 @@ class PolicyPlanner:
         candidates: samples per call, in one batch; valid_jump: ``valid_jump(stance, next)`` of the task
             (the search's kinematic rules), by which the planner picks among the candidates; legs_ok:
             ``legs_ok(stances)`` ((2, 4) stone ids; None: not asked), preferred among the valid ones;
-            on_invalid: where no candidate obeys the rules, "closest" takes the one of least projection
-            error, "stay" jumps in place (the next call draws again); next_stances: ``next_stances(stance)``
+            on_invalid: where no candidate's two jumps obey the rules, "closest" takes the one of least
+            projection error, "stay" jumps in place (the next call draws again), "first_jump" takes the
+            one of least error whose first jump obeys them and holds that stance as its second (the next
+            call plans past it; none: stay); next_stances: ``next_stances(stance)``
             of the task ((M, 4) the stances one jump away), given: each predicted stance is projected
             onto the nearest of those as a whole instead of foot by foot.
         deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
@@ -177,11 +183,15 @@ class PolicyPlanner:
                 if self.valid_jump(now, ids[i, :4]) and self.valid_jump(ids[i, :4], ids[i, 4:])
             ]
             valid = bool(ok)
+            if not ok and self.on_invalid == "first_jump":
+                ok = [i for i in order if self.valid_jump(now, ids[i, :4])]
+                for i in ok:  # its second stance: the first held (the next call plans from there)
+                    ids[i, 4:], errors[i, 4:] = ids[i, :4], errors[i, :4]
             if ok and self.legs_ok is not None:
                 ok = [i for i in ok if self.legs_ok(ids[i].reshape(2, 4))] or ok
             best = int(ok[0]) if ok else best
         first, second = tuple(int(i) for i in ids[best, :4]), tuple(int(i) for i in ids[best, 4:])
-        if valid is False and self.on_invalid == "stay":
+        if valid is False and self.on_invalid != "closest" and not (self.on_invalid == "first_jump" and ok):
             first = second = now  # jump in place and ask again
         self.calls.append(
             {

@@ -144,6 +144,46 @@ def test_with_no_valid_candidate_the_planner_stays_or_takes_the_closest():
         assert planner(0, q, np.zeros(18), [start]) == expected and planner.calls[0]["valid"] is False
 
 
+def test_first_jump_keeps_a_legal_first_jump_and_holds_it():
+    """Candidates whose first jump (one row ahead) is legal and whose second crosses the legs: stay jumps in
+    place; first_jump goes one row ahead and stands there; where no first jump is legal either, first_jump
+    stays too."""
+    import torch
+
+    from contactplan.searchers.policy import PolicyPlanner
+
+    terrain, task, start, ahead, crossed = _row_ahead()
+
+    def model(stances):
+        class Fixed:
+            def sample(self, batch, *, generator=None, steps=None):
+                stones = batch["stones"][0]
+                return {"targets": torch.stack([stones[list(stances)]] * len(batch["stones"]))}
+
+        return Fixed()
+
+    robot, q = _standing(terrain)
+    cases = (
+        ("stay", ahead + crossed, [start, start]),
+        ("first_jump", ahead + crossed, [ahead, ahead]),
+        ("first_jump", crossed + crossed, [start, start]),
+    )
+    for on_invalid, predicted, expected in cases:
+        planner = PolicyPlanner(
+            model(predicted),
+            terrain,
+            robot,
+            generator=None,
+            steps=None,
+            max_calls=3,
+            candidates=3,
+            valid_jump=task.valid_jump,
+            on_invalid=on_invalid,
+        )
+        assert planner(0, q, np.zeros(18), [start]) == expected, on_invalid
+        assert planner.calls[0]["valid"] is False
+
+
 def test_stance_projection_lands_on_a_whole_stance_one_jump_away():
     """Predictions 6 cm off the row ahead, the FL foot halfway to its neighbour: foot by foot, FL may land
     on the wrong stone; projected as a stance, both stances are legal jumps and the first is the row ahead."""
