@@ -325,18 +325,23 @@ class PyBulletSimulator(PyBulletOffscreen):
         self.time += self.dt
 
     def contacts(self) -> list[Contact]:
-        """Every robot contact point with the floor or a stone; position on the scene body, world frame."""
+        """Every robot contact point with the floor or a stone; position on the scene body, world frame.
+
+        Only points that touch (contact distance <= 0): PyBullet also reports points of its contact
+        manifold a few mm apart (positive distance, no normal force), and a shin passing 2 mm above a
+        stone is no contact (MuJoCo, with no geom margin, reports none either)."""
         self._require()
         points = self._getContactPoints(bodyA=self._robot_id)
-        return [self._contact(c) for c in points if c[2] == self._floor or c[2] in self._stones_of_body]
+        scene = self._floor, self._stones_of_body
+        return [self._contact(c) for c in points if c[8] <= 0.0 and (c[2] == scene[0] or c[2] in scene[1])]
 
     def non_foot_contact(self) -> Contact | None:
         """The first contact of a robot link other than a foot with the floor or a stone, or None (see
-        ``Simulator.non_foot_contact``)."""
+        ``Simulator.non_foot_contact``; points that touch, as in :meth:`contacts`)."""
         self._require()
         feet, stones, floor = self._foot_of_link, self._stones_of_body, self._floor
         for c in self._getContactPoints(bodyA=self._robot_id):
-            if c[3] not in feet and (c[2] == floor or c[2] in stones):
+            if c[8] <= 0.0 and c[3] not in feet and (c[2] == floor or c[2] in stones):
                 return self._contact(c)
         return None
 

@@ -161,6 +161,28 @@ def test_non_foot_contact_is_the_first_contact_of_another_link(robot: Solo12, na
     sim.close()
 
 
+@pytest.mark.parametrize("name", BACKENDS)
+def test_a_link_lifted_off_the_floor_is_no_contact(robot: Solo12, name: str) -> None:
+    """Collapsed onto its knees, then lifted 3 mm at rest: no link touches (PyBullet keeps the manifold's
+    points, at a positive distance and no force; they are no contact), and lowered back it touches."""
+    sim = _build(name)
+    sim.load(robot, stones=STONES, heights=STONES[:, 2], radius=RADIUS, removed=[0, 1, 2, 3])
+    sim.reset(robot.standing_configuration(), np.zeros(18))
+    for _ in range(600):
+        sim.step(np.zeros(12))
+    q, _ = sim.state()
+    assert sim.non_foot_contact() is not None
+    lifted = q.copy()
+    lifted[2] += 0.003
+    sim.reset(lifted, np.zeros(18))
+    sim.step(np.zeros(12))
+    assert sim.non_foot_contact() is None and sim.contacts() == []
+    sim.reset(q, np.zeros(18))
+    sim.step(np.zeros(12))
+    assert sim.non_foot_contact() is not None
+    sim.close()
+
+
 def _stand(sim: Simulator, robot: Solo12, steps: int, controller: WholeBodyController | None) -> dict:
     q0 = _on_stones(robot)
     sim.reset(q0, np.zeros(18))
