@@ -116,38 +116,10 @@ def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
         assert planner.calls[0]["valid"] is (None if candidates == 1 else True)
 
 
-def test_with_no_valid_candidate_the_planner_stays_or_takes_the_closest():
-    import torch
-
-    from contactplan.searchers.policy import PolicyPlanner
-
-    terrain, task, start, ahead, crossed = _row_ahead()
-
-    class Crossed:  # every candidate crosses its legs
-        def sample(self, batch, *, generator=None, steps=None):
-            stones = batch["stones"][0]
-            return {"targets": torch.stack([stones[list(crossed + crossed)]] * len(batch["stones"]))}
-
-    robot, q = _standing(terrain)
-    for on_invalid, expected in (("stay", [start, start]), ("closest", [crossed, crossed])):
-        planner = PolicyPlanner(
-            Crossed(),
-            terrain,
-            robot,
-            generator=None,
-            steps=None,
-            max_calls=3,
-            candidates=3,
-            valid_jump=task.valid_jump,
-            on_invalid=on_invalid,
-        )
-        assert planner(0, q, np.zeros(18), [start]) == expected and planner.calls[0]["valid"] is False
-
-
-def test_first_jump_keeps_a_legal_first_jump_and_holds_it():
-    """Candidates whose first jump (one row ahead) is legal and whose second crosses the legs: stay jumps in
-    place; first_jump goes one row ahead and stands there; where no first jump is legal either, first_jump
-    stays too."""
+def test_with_no_valid_candidate_the_planner_stays_takes_the_closest_or_holds_a_legal_first_jump():
+    """Every candidate crossing its legs: stay jumps in place, closest takes it, first_jump stays (no
+    legal first jump). Candidates whose first jump (one row ahead) is legal and whose second crosses the
+    legs: stay jumps in place, first_jump goes one row ahead and holds that stance."""
     import torch
 
     from contactplan.searchers.policy import PolicyPlanner
@@ -155,7 +127,7 @@ def test_first_jump_keeps_a_legal_first_jump_and_holds_it():
     terrain, task, start, ahead, crossed = _row_ahead()
 
     def model(stances):
-        class Fixed:
+        class Fixed:  # every candidate predicts the same 8 stones
             def sample(self, batch, *, generator=None, steps=None):
                 stones = batch["stones"][0]
                 return {"targets": torch.stack([stones[list(stances)]] * len(batch["stones"]))}
@@ -164,9 +136,11 @@ def test_first_jump_keeps_a_legal_first_jump_and_holds_it():
 
     robot, q = _standing(terrain)
     cases = (
+        ("stay", crossed + crossed, [start, start]),
+        ("closest", crossed + crossed, [crossed, crossed]),
+        ("first_jump", crossed + crossed, [start, start]),
         ("stay", ahead + crossed, [start, start]),
         ("first_jump", ahead + crossed, [ahead, ahead]),
-        ("first_jump", crossed + crossed, [start, start]),
     )
     for on_invalid, predicted, expected in cases:
         planner = PolicyPlanner(
@@ -180,7 +154,7 @@ def test_first_jump_keeps_a_legal_first_jump_and_holds_it():
             valid_jump=task.valid_jump,
             on_invalid=on_invalid,
         )
-        assert planner(0, q, np.zeros(18), [start]) == expected, on_invalid
+        assert planner(0, q, np.zeros(18), [start]) == expected, (on_invalid, predicted)
         assert planner.calls[0]["valid"] is False
 
 
