@@ -175,7 +175,7 @@ class PolicyPlanner:
             flat_ids, flat_err = project_to_stones(terrain, world.reshape(-1, 3))
             ids, errors = flat_ids.reshape(k, 8), flat_err.reshape(k, 8)
         order = np.argsort(errors.sum(axis=1), kind="stable")
-        best, valid = int(order[0]), None
+        best, valid, held = int(order[0]), None, False
         if self.valid_jump is not None and k > 1:
             ok = [
                 i
@@ -185,13 +185,14 @@ class PolicyPlanner:
             valid = bool(ok)
             if not ok and self.on_invalid == "first_jump":
                 ok = [i for i in order if self.valid_jump(now, ids[i, :4])]
+                held = bool(ok)
                 for i in ok:  # its second stance: the first held (the next call plans from there)
                     ids[i, 4:], errors[i, 4:] = ids[i, :4], errors[i, :4]
             if ok and self.legs_ok is not None:
                 ok = [i for i in ok if self.legs_ok(ids[i].reshape(2, 4))] or ok
             best = int(ok[0]) if ok else best
         first, second = tuple(int(i) for i in ids[best, :4]), tuple(int(i) for i in ids[best, 4:])
-        if valid is False and self.on_invalid != "closest" and not (self.on_invalid == "first_jump" and ok):
+        if valid is False and self.on_invalid != "closest" and not held:
             first = second = now  # jump in place and ask again
         self.calls.append(
             {

@@ -331,9 +331,9 @@ class PyBulletSimulator(PyBulletOffscreen):
         manifold a few mm apart (positive distance, no normal force), and a shin passing 2 mm above a
         stone is no contact (MuJoCo, with no geom margin, reports none either)."""
         self._require()
+        stones, floor = self._stones_of_body, self._floor
         points = self._getContactPoints(bodyA=self._robot_id)
-        scene = self._floor, self._stones_of_body
-        return [self._contact(c) for c in points if c[8] <= 0.0 and (c[2] == scene[0] or c[2] in scene[1])]
+        return [self._contact(c) for c in points if c[8] <= 0.0 and (c[2] == floor or c[2] in stones)]
 
     def non_foot_contact(self) -> Contact | None:
         """The first contact of a robot link other than a foot with the floor or a stone, or None (see
