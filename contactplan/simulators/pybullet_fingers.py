@@ -216,7 +216,10 @@ class PyBulletFingers(PyBulletOffscreen):
         self.time += self.dt
 
     def contacts(self) -> list[FingerContact]:
-        """Every contact of a finger link and of the cube with the ground (forces on the first body)."""
+        """Every contact of a finger link and of the cube with the ground (forces on the first body).
+
+        Only points that touch (contact distance <= 0): PyBullet also reports a mesh's points a few mm
+        apart, with no force, and a link 2 mm clear of the cube is no contact (as in MuJoCo)."""
         p = self._require()
         out = []
         names = {self._cube: "cube", self._ground: "ground"}
@@ -225,7 +228,7 @@ class PyBulletFingers(PyBulletOffscreen):
         for i, body in enumerate(self._fingers):
             for c in p.getContactPoints(bodyA=body):
                 other = names.get(c[2])
-                if other is None or other == f"finger{i}" or (other == "finger0" and i == 1):
+                if c[8] > 0.0 or other is None or other == f"finger{i}" or (other == "finger0" and i == 1):
                     continue  # a finger against the other is listed once, from finger 0
                 # c[7] is the normal on B pointing towards A: the force on A along it, plus friction
                 force = np.asarray(c[7]) * c[9] + np.asarray(c[11]) * c[10] + np.asarray(c[13]) * c[12]
@@ -239,6 +242,8 @@ class PyBulletFingers(PyBulletOffscreen):
                     )
                 )
         for c in p.getContactPoints(bodyA=self._cube, bodyB=self._ground):
+            if c[8] > 0.0:
+                continue
             force = np.asarray(c[7]) * c[9] + np.asarray(c[11]) * c[10] + np.asarray(c[13]) * c[12]
             out.append(
                 FingerContact(

@@ -163,3 +163,24 @@ def test_a_finger_goes_from_one_surface_to_another_without_touching_the_cube(
     tip = robot.tip_position(0, sim.state().q[0])
     assert np.linalg.norm(tip - (REST[:3] + top)) < 5e-3  # it arrived on the top face
     np.testing.assert_allclose(sim.state().object_pose, REST, atol=2e-3)  # and left the cube where it was
+
+
+def test_a_link_clear_of_the_cube_is_no_contact(sim: FingerSimulator, robot: TwoFingerPlatform) -> None:
+    """The cube raised under finger 0's lower link, 6 cm up from the tip (the tip outside the cube): the
+    first height where the link pushes on it is the touch; 2 mm below that nothing touches (PyBullet also
+    reports a mesh's points a few mm apart, with no force: they are no contact)."""
+    q = _home(robot)
+    tip = robot.tip_position(0, q[0])
+    points = robot.link_points(0, q[0])
+    point = points[np.argmin(np.abs(np.linalg.norm(points - tip, axis=1) - 0.06))]
+    centre = point[:2] + np.sign(point[:2] - tip[:2]) * 0.045  # the point 5 mm inside the cube's corner
+
+    def finger_contacts(top: float) -> list:
+        sim.reset(q, np.array([*centre, top - 0.05, 0.0, 0.0, 0.0, 1.0]))
+        sim.step(np.zeros((2, 3)))
+        return [c for c in sim.contacts() if c.finger is not None]
+
+    tops = point[2] - 0.03 + 2.5e-4 * np.arange(120)
+    touch = next(top for top in tops if any(np.linalg.norm(c.force) > 0 for c in finger_contacts(top)))
+    assert {(c.finger, c.link) for c in finger_contacts(touch)} == {(0, "finger_lower_link")}
+    assert finger_contacts(touch - 0.002) == []
