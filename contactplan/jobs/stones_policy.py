@@ -57,15 +57,17 @@ class StonesPolicyJobConfig:
     are removed: they vanish from the simulated scene, are masked for the policy and are never a foothold
     after (a foot on one is off the stones). With ``mcts_replan`` the method itself is a row too: it
     follows its plan and searches again from the current stance whenever a stone of the plan vanishes.
-    ``policy_latency``: per step count of ``sampling_steps``, the p50 / p95 time of one policy call (batch
-    1, one torch thread) over ``latency_repeats`` calls on recorded inputs, eager and TorchScript, and
-    success on ``latency_goals`` of the static unseen goals.
+    The diffusion policies sample with ``sampling_steps[0]`` DDIM steps (15, the paper's, by default) in
+    every experiment but ``policy_latency``, which measures, per step count of ``sampling_steps``, the
+    p50 / p95 time of one policy call (batch 1, one torch thread) over ``latency_repeats`` calls on
+    recorded inputs, eager and TorchScript, and success on ``latency_goals`` of the static unseen goals.
     """
 
     reads: ClassVar[tuple[str, ...]] = ("problem", "robot", "method", "simulator", "checker")
     name: str = "stones_policy"
     experiment: str = "static_env"
     policies: dict[str, str | None] = field(default_factory=lambda: dict(DEFAULT_POLICIES))
+    # DDIM steps of the diffusion policies: the first in every experiment, each one in policy_latency
     sampling_steps: list[int] = field(default_factory=lambda: [15, 5, 2])
     max_calls: int = 12  # policy calls per run at most
     # samples per policy call, the kinematically valid one with the least projection error kept
@@ -118,13 +120,17 @@ class StonesPolicyJobConfig:
         at_least(self, 0, "train_replays", "removed_per_jump")
 
 
-def _policy_comp(comp: LocomotionComponents, label: str, checkpoint: str, steps: int | None, job: Any) -> Any:
+def _policy_comp(
+    comp: LocomotionComponents, label: str, checkpoint: str, job: Any, steps: int | None = None
+) -> Any:
+    """The components with ``checkpoint``'s policy as searcher, sampling with ``steps`` DDIM steps (None:
+    ``job.sampling_steps[0]``)."""
     from contactplan.searchers.policy import PolicySearch
 
     try:
         searcher = PolicySearch(
             checkpoint=checkpoint,
-            sampling_steps=steps,
+            sampling_steps=job.sampling_steps[0] if steps is None else steps,
             max_calls=job.max_calls,
             candidates=job.candidates,
             check_legs=job.check_legs,
@@ -250,7 +256,7 @@ def _multimod(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[list
     terrain = terrain_with_goal(base, demos[0][-1])
     rows, paths, summary = [], {}, []
     for label, checkpoint in job.policies.items():
-        pcomp = _policy_comp(comp, label, checkpoint, None, job)
+        pcomp = _policy_comp(comp, label, checkpoint, job)
         paths[label] = []
         for r in range(job.runs):
             task = comp.problem.task(terrain)
@@ -361,7 +367,7 @@ def _static_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[li
     unseen = _unseen_goals(comp, cfg, job, run_dir, range(job.n_maps))
     rows: list[dict] = []
     for label, checkpoint in job.policies.items():
-        pcomp = _policy_comp(comp, label, checkpoint, None, job)
+        pcomp = _policy_comp(comp, label, checkpoint, job)
         for k, (task, ref, _) in enumerate(unseen):
             row, plan, _ = _episode(task, pcomp, np.random.default_rng(task_seed(cfg.seed, 8, k)))
             row.update(policy=label, split="unseen", map=ref["map"], goal=ref["goal"], new="")
@@ -436,7 +442,7 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
     labels = [*job.policies, *([MCTS_REPLAN] if job.mcts_replan else [])]
     rows = []
     for label in labels:
-        pcomp = None if label == MCTS_REPLAN else _policy_comp(comp, label, job.policies[label], None, job)
+        pcomp = None if label == MCTS_REPLAN else _policy_comp(comp, label, job.policies[label], job)
         for g, (task, plan) in enumerate(goals):
             # the stones MCTS's plan steps on, but for the start and the goal: those that get removed
             stones = {int(i) for stance in plan["jumps"] for i in stance}
@@ -544,7 +550,7 @@ def _policy_latency(
     try:
         for label, checkpoint in job.policies.items():
             for steps in job.sampling_steps:
-                pcomp = _policy_comp(comp, label, checkpoint, steps, job)
+                pcomp = _policy_comp(comp, label, checkpoint, job, steps)
                 model = pcomp.searcher.model
                 timing = {}
                 # eager, and for a diffusion model its denoising network in each runtime
