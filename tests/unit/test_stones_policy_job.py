@@ -275,3 +275,17 @@ def test_snap_needs_a_diffusion_checkpoint(tmp_path):
     )
     with pytest.raises(ValueError, match="^searcher.snap is true, .* not a diffusion model"):
         PolicySearch(checkpoint=str(path), snap=True)
+
+
+def test_the_experiments_sample_with_the_first_step_count():
+    from omegaconf import OmegaConf
+
+    from contactplan.config import make_config
+    from contactplan.jobs.locomotion import LocomotionComponents
+    from contactplan.jobs.stones_policy import StonesPolicyJobConfig, _policy_comp
+
+    job = make_config(StonesPolicyJobConfig, OmegaConf.create({"sampling_steps": [4, 2]}), path="job")
+    comp = LocomotionComponents(None, None, None, None, None, object(), "mcts", None)
+    checkpoint = "checkpoints/stones_unet1d_multimod.pt"
+    assert _policy_comp(comp, "Diffusion", checkpoint, job).searcher.cfg.sampling_steps == 4
+    assert _policy_comp(comp, "Diffusion", checkpoint, job, 2).searcher.cfg.sampling_steps == 2
