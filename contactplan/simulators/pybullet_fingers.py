@@ -228,7 +228,9 @@ class PyBulletFingers(PyBulletOffscreen):
         for i, body in enumerate(self._fingers):
             for c in p.getContactPoints(bodyA=body):
                 other = names.get(c[2])
-                if c[8] > 0.0 or other is None or other == f"finger{i}" or (other == "finger0" and i == 1):
+                if c[8] > 0.0 or other is None:
+                    continue  # apart, or not a body of the scene
+                if other == f"finger{i}" or (other == "finger0" and i == 1):
                     continue  # a finger against the other is listed once, from finger 0
                 # c[7] is the normal on B pointing towards A: the force on A along it, plus friction
                 force = np.asarray(c[7]) * c[9] + np.asarray(c[11]) * c[10] + np.asarray(c[13]) * c[12]
