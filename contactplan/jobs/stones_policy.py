@@ -337,9 +337,37 @@ def _plot_paths(terrain: Any, paths: dict[str, list[np.ndarray]], out: Path) -> 
     return out
 
 
+def _training_maps(job: Any, dataset_seed: int | None) -> set[str] | None:
+    """The map groups (``map<id>``) that every policy of ``job.policies`` trained on, from its checkpoint's
+    ``train_groups``; None where no policy's data was split by map (then every map of the dataset is one).
+    A policy trained on data of another collection seed than ``dataset_seed`` is an error: its map ids
+    name other maps."""
+    from contactplan.learning.checkpoint import CheckpointError, load_checkpoint
+
+    maps: set[str] | None = None
+    for label, checkpoint in job.policies.items():
+        try:
+            meta = load_checkpoint(checkpoint)[1]
+        except CheckpointError as err:
+            raise ConfigError(f"job.policies.{label}", str(err)) from err
+        if meta.get("split_by") != "map":
+            continue
+        trained_seed = meta.get("dataset_meta", {}).get("seed")
+        if trained_seed != dataset_seed:
+            raise ConfigError(
+                f"job.policies.{label}",
+                f"trained on data of collection seed {trained_seed}, job.train_dataset is of seed "
+                f"{dataset_seed}: its map ids name other maps",
+            )
+        mine = set(meta.get("train_groups", []))
+        maps = mine if maps is None else maps & mine
+    return maps
+
+
 def _training_goals(job: Any, seed: int) -> list[tuple[Any, set, str]]:
-    """(terrain with its goal, its training plans (canonical), shard) of ``train_replays`` seeded training
-    goals of ``train_dataset``."""
+    """(terrain with its goal, its training plans (canonical), shard) of ``train_replays`` seeded goals of
+    ``train_dataset`` on maps that every policy trained on (its checkpoint's training split: a goal of a
+    validation map is no training goal)."""
     from contactplan.learning.shards import dataset_manifest
     from contactplan.problems.stepping_stones.terrain import load_terrain
 
@@ -353,6 +381,14 @@ def _training_goals(job: Any, seed: int) -> list[tuple[Any, set, str]]:
     entries = [e for e in dataset_manifest(root) if e.get("meta", {}).get("terrain_file")]
     if not entries:
         raise ConfigError("job.train_dataset", f"{root} has no stones_collect shards with their maps")
+    maps = _training_maps(job, entries[0]["meta"].get("seed"))
+    if maps is not None:
+        entries = [e for e in entries if f"map{e['meta']['map']}" in maps]
+        if not entries:
+            raise ConfigError(
+                "job.train_dataset",
+                f"{root} holds no goal on a map that every policy of job.policies trained on",
+            )
     order = np.random.default_rng(task_seed(seed, 5, 0)).permutation(len(entries))
     out = []
     for i in order[: job.train_replays]:
