@@ -49,8 +49,9 @@ class StonesPolicyJobConfig:
     (``multimod_plans``) each run follows, or which way it moves first; the Fig. 3 plot.
     ``static_env``: ``n_maps`` maps of the problem config drawn from the run's seed (unseen: the training
     data uses another), on each up to ``n_goals`` goals that the method (MCTS) solves, each run once by
-    each policy; ``train_replays`` goals of the training data (``train_dataset``) replayed once, a plan
-    being new when it is none of the goal's training plans; the corner goal (of those replayed, the one
+    each policy; ``train_replays`` goals of the training data (``train_dataset``) on maps that every policy
+    trained on (its checkpoint's training split) replayed once, a plan being new when it is none of the
+    goal's training plans; the corner goal (of those replayed, the one
     farthest from its start) replayed ``runs`` times: successes and distinct plans.
     ``dynamic_env``: ``dynamic_maps`` maps with a diagonal goal that MCTS solves, ``dynamic_trials`` runs
     each; before every jump ``removed_per_jump`` stones of MCTS's plan (not under the feet, not the goal)
