@@ -51,8 +51,8 @@ class StonesPolicyJobConfig:
     data uses another), on each up to ``n_goals`` goals that the method (MCTS) solves, each run once by
     each policy; ``train_replays`` goals of the training data (``train_dataset``) on maps that every policy
     trained on (its checkpoint's training split) replayed once, a plan being new when it is none of the
-    goal's training plans; the corner goal (of those replayed, the one
-    farthest from its start) replayed ``runs`` times: successes and distinct plans.
+    goal's training plans; the corner goal (of those replayed, the one farthest from its start) replayed
+    ``runs`` times: successes and distinct plans.
     ``dynamic_env``: ``dynamic_maps`` maps with a diagonal goal that MCTS solves, ``dynamic_trials`` runs
     each; before every jump ``removed_per_jump`` stones of MCTS's plan (not under the feet, not the goal)
     are removed: they vanish from the simulated scene, are masked for the policy and are never a foothold
@@ -339,10 +339,10 @@ def _plot_paths(terrain: Any, paths: dict[str, list[np.ndarray]], out: Path) -> 
 
 
 def _training_maps(job: Any, dataset_seed: int | None) -> set[str] | None:
-    """The map groups (``map<id>``) that every policy of ``job.policies`` trained on, from its checkpoint's
-    ``train_groups``; None where no policy's data was split by map (then every map of the dataset is one).
-    A policy trained on data of another collection seed than ``dataset_seed`` is an error: its map ids
-    name other maps."""
+    """The map groups (``stones_datamodule.map_group``) that every policy of ``job.policies`` trained on,
+    from its checkpoint's ``train_groups``; None where no policy's data was split by map (then every map
+    of the dataset is one). A policy trained on data of another collection seed than ``dataset_seed`` is
+    an error: its map ids name other maps."""
     from contactplan.learning.checkpoint import CheckpointError, load_checkpoint
 
     maps: set[str] | None = None
@@ -370,6 +370,7 @@ def _training_goals(job: Any, seed: int) -> list[tuple[Any, set, str]]:
     ``train_dataset`` on maps that every policy trained on (its checkpoint's training split: a goal of a
     validation map is no training goal)."""
     from contactplan.learning.shards import dataset_manifest
+    from contactplan.learning.stones_datamodule import map_group
     from contactplan.problems.stepping_stones.terrain import load_terrain
 
     root = Path(job.train_dataset)
@@ -384,7 +385,7 @@ def _training_goals(job: Any, seed: int) -> list[tuple[Any, set, str]]:
         raise ConfigError("job.train_dataset", f"{root} has no stones_collect shards with their maps")
     maps = _training_maps(job, entries[0]["meta"].get("seed"))
     if maps is not None:
-        entries = [e for e in entries if f"map{e['meta']['map']}" in maps]
+        entries = [e for e in entries if map_group(e["meta"]["map"]) in maps]
         if not entries:
             raise ConfigError(
                 "job.train_dataset",

@@ -33,6 +33,11 @@ STONES_FIELDS: dict[str, torch.dtype] = {
 RUN_FIELDS = ("map", "goal_id", "path", "repeat")
 
 
+def map_group(map_id: int) -> str:
+    """The split group of the samples of map ``map_id`` (``map<id>``; a checkpoint's ``train_groups``)."""
+    return f"map{int(map_id)}"
+
+
 def permute_stones(batch: dict[str, Tensor], perm: Tensor) -> dict[str, Tensor]:
     """``batch`` with its stones in the order ``perm`` (N,): ``stones`` and ``stone_mask`` reordered along
     N, ``target_index`` remapped so that it points at the same stones."""
@@ -208,7 +213,7 @@ class StonesDataModule(pl.LightningDataModule):
         dataset = datasets[0]
         maps = arrays("map").astype(np.int64)
         if len(np.unique(maps)) >= 2:
-            keys = np.array([f"map{m}" for m in maps])
+            keys = np.array([map_group(m) for m in maps])
         else:
             if len(datasets) > 1:
                 raise ValueError(f"datasets {self.roots} hold one map: a split by run reads one dataset")
