@@ -169,7 +169,10 @@ def plan_stones_task(
         exec_success=exec_success,
         valid=not violations,
         jumps=len(jumps) - 1,
-        reason=getattr(execution, "reason", "") + (f" ({detail})" if detail else ""),
+        # a plan that executed (or was not executed) but breaks a rule of the format fails by that rule
+        reason=f"plan format: {violations[0]}"
+        if violations and exec_success is not False
+        else getattr(execution, "reason", "") + (f" ({detail})" if detail else ""),
         peak_torque_Nm=getattr(execution, "peak_torque", float("nan")),
         total_time_s=time.perf_counter() - t0,
         violations="; ".join(violations[:3]),

@@ -170,7 +170,7 @@ def _episode(task: Any, comp: Any, rng: np.random.Generator) -> tuple[dict, dict
         row[key] = stats.get(key, float("nan"))
     execution = result.evaluation.solution if result is not None and result.evaluation is not None else None
     jumps = list(getattr(execution, "jumps", []) or [])
-    if execution is not None and not row["success"]:  # why the execution failed, not only "not at the goal"
+    if execution is not None and not getattr(execution, "success", True):  # why it failed, not "not at goal"
         detail = getattr(execution, "detail", "")
         row["reason"] = execution.reason + (f" ({detail})" if detail else "")
     row["plan"] = " ".join("-".join(str(i) for i in s) for s in canonical(jumps)) if jumps else ""

@@ -68,6 +68,7 @@ def test_a_found_plan_that_breaks_a_rule_is_no_success(comp: LocomotionComponent
     assert row["found"]  # the search's own verdict
     assert not row["valid"] and not row["success"]
     assert BROKEN in row["violations"] and plan  # the plan is still returned, to be filed as rejected
+    assert row["reason"] == f"plan format: {BROKEN}"  # the rule it fails by, not the search's "found"
 
 
 def test_no_plan_is_no_success(comp: LocomotionComponents) -> None:
