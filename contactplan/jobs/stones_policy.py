@@ -71,8 +71,8 @@ class StonesPolicyJobConfig:
     # DDIM steps of the diffusion policies: the first in every experiment, each one in policy_latency
     sampling_steps: list[int] = field(default_factory=lambda: [15, 5, 2])
     max_calls: int = 12  # policy calls per run at most
-    # samples per policy call, the kinematically valid one with the least projection error kept
-    # (searcher=policy's candidates; 1: the paper's planner)
+    # samples per policy call, a kinematically valid one kept by `choose` (searcher=policy's candidates;
+    # 1: the paper's planner)
     candidates: int = 1
     # with candidates > 1, prefer those whose stances pass the gate's leg reach and clearance at rest
     # (searcher=policy's check_legs)
@@ -80,6 +80,9 @@ class StonesPolicyJobConfig:
     # with candidates > 1 and none valid: stay (jump in place, draw again), closest or first_jump
     # (searcher=policy's on_invalid)
     on_invalid: str = "stay"
+    # among the valid candidates: nearest (least projection error) or sampled (the first drawn)
+    # (searcher=policy's choose)
+    choose: str = "nearest"
     # stone (each foot onto its nearest stone, the paper's) or stance (searcher=policy's projection)
     projection: str = "stone"
     # diffusion policies: the sampler moves the denoised stances onto the available stones at every DDIM
@@ -136,6 +139,7 @@ def _policy_comp(
             candidates=job.candidates,
             check_legs=job.check_legs,
             on_invalid=job.on_invalid,
+            choose=job.choose,
             projection=job.projection,
         )
     except (ValueError, OSError) as err:
@@ -507,6 +511,7 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
                         valid_jump=live.valid_jump,  # on the stones left
                         legs_ok=pcomp.searcher.legs_check(task, terrain),  # among the stones left
                         on_invalid=pcomp.searcher.cfg.on_invalid,
+                        choose=pcomp.searcher.cfg.choose,
                         next_stances=live.next_stances if job.projection == "stance" else None,
                         denoiser=pcomp.searcher.denoiser,
                         snap=pcomp.searcher.cfg.snap,

@@ -16,6 +16,8 @@ from contactplan.registry import SEARCHERS
 
 #: searcher.on_invalid's choices (see PolicySearchConfig)
 ON_INVALID = ("stay", "closest", "first_jump")
+#: searcher.choose's choices (see PolicySearchConfig)
+CHOOSE = ("nearest", "sampled")
 
 __all__ = ["PolicyPlanner", "PolicySearch", "PolicySearchConfig"]
 
@@ -28,9 +30,12 @@ class PolicySearchConfig:
     a relative path is taken from the working directory, else from the repository root).
     ``sampling_steps``: DDIM steps of a diffusion model (None: the model's own, 15).
     ``max_calls``: policy calls (jumps planned) at most; a plan not at the goal after them fails.
-    ``candidates``: samples drawn per call (one batched call); the planner keeps the one whose two jumps
-    obey the search's kinematic rules (``task.valid_jump``) with the smallest projection error, the
-    smallest error where none does. 1: the paper's planner (one sample, projected).
+    ``candidates``: samples drawn per call (one batched call); the planner keeps one whose two jumps
+    obey the search's kinematic rules (``task.valid_jump``), by ``choose``, the smallest projection error
+    where none does. 1: the paper's planner (one sample, projected).
+    ``choose``: among the candidates that obey the rules, nearest (the smallest projection error) or
+    sampled (the first in draw order: rejection sampling, a draw of the policy's distribution restricted
+    to legal jumps, which keeps its modes; nearest favours the stances the model lands closest to).
     ``check_legs``: with candidates > 1, prefer among those the ones whose two stances, held at rest, also
     pass the gate's leg reach and clearance (``CentroidalCheck.stance_legs_ok``; no solver).
     """
@@ -40,6 +45,7 @@ class PolicySearchConfig:
     sampling_steps: int | None = None
     max_calls: int = 12
     candidates: int = 1
+    choose: str = "nearest"
     check_legs: bool = True
     # with candidates > 1 and none whose two jumps obey the jump rules: stay (jump in place; the next call
     # draws again, within max_calls), closest (execute the one of least projection error) or first_jump
@@ -73,6 +79,7 @@ class PolicySearchConfig:
             "on_invalid",
             f"must be one of {ON_INVALID}, got {self.on_invalid!r}",
         )
+        require(self.choose in CHOOSE, "choose", f"must be one of {CHOOSE}, got {self.choose!r}")
         require(
             self.projection in ("stone", "stance"),
             "projection",
@@ -99,9 +106,10 @@ class PolicyPlanner:
             on_invalid: where no candidate's two jumps obey the rules, "closest" takes the one of least
             projection error, "stay" jumps in place (the next call draws again), "first_jump" takes the
             one of least error whose first jump obeys them and holds that stance as its second (the next
-            call plans past it; none: stay); next_stances: ``next_stances(stance)``
-            of the task ((M, 4) the stances one jump away), given: each predicted stance is projected
-            onto the nearest of those as a whole instead of foot by foot.
+            call plans past it; none: stay); choose: among the valid ones, "nearest" (least projection
+            error) or "sampled" (the first drawn; see PolicySearchConfig); next_stances:
+            ``next_stances(stance)`` of the task ((M, 4) the stances one jump away), given: each
+            predicted stance is projected onto the nearest of those as a whole instead of foot by foot.
         deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
         denoiser: ``denoiser(batch)``: the network a diffusion model's ``sample`` steps with (``unet=``;
             e.g. :meth:`PolicySearch.denoiser`'s), None: the model's own.
@@ -127,6 +135,7 @@ class PolicyPlanner:
         valid_jump: Any = None,
         legs_ok: Any = None,
         on_invalid: str = "closest",
+        choose: str = "nearest",
         next_stances: Any = None,
         deadline: float | None = None,
         denoiser: Any = None,
@@ -137,7 +146,7 @@ class PolicyPlanner:
         self.generator, self.steps, self.max_calls = generator, steps, max_calls
         self.candidates, self.valid_jump, self.deadline = candidates, valid_jump, deadline
         self.legs_ok, self.on_invalid, self.denoiser = legs_ok, on_invalid, denoiser
-        self.next_stances = next_stances
+        self.next_stances, self.choose = next_stances, choose
         self.calls: list[dict[str, Any]] = []
 
     def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
@@ -177,14 +186,15 @@ class PolicyPlanner:
         order = np.argsort(errors.sum(axis=1), kind="stable")
         best, valid, held = int(order[0]), None, False
         if self.valid_jump is not None and k > 1:
+            pool = order if self.choose == "nearest" else range(k)  # the order in which candidates are taken
             ok = [
                 i
-                for i in order
+                for i in pool
                 if self.valid_jump(now, ids[i, :4]) and self.valid_jump(ids[i, :4], ids[i, 4:])
             ]
             valid = bool(ok)
             if not ok and self.on_invalid == "first_jump":
-                ok = [i for i in order if self.valid_jump(now, ids[i, :4])]
+                ok = [i for i in pool if self.valid_jump(now, ids[i, :4])]
                 held = bool(ok)
                 for i in ok:  # its second stance: the first held (the next call plans from there)
                     ids[i, 4:], errors[i, 4:] = ids[i, :4], errors[i, :4]
@@ -304,6 +314,7 @@ class PolicySearch:
             valid_jump=getattr(problem, "valid_jump", None),
             legs_ok=self.legs_check(problem),
             on_invalid=self.cfg.on_invalid,
+            choose=self.cfg.choose,
             next_stances=problem.next_stances if self.cfg.projection == "stance" else None,
             denoiser=self.denoiser,
             snap=self.cfg.snap,

@@ -116,6 +116,39 @@ def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
         assert planner.calls[0]["valid"] is (None if candidates == 1 else True)
 
 
+def test_among_valid_candidates_nearest_takes_the_least_error_and_sampled_the_first_drawn():
+    """Two legal candidates: drawn first the row ahead 5 mm off its stones, then the start exactly (a jump
+    in place). nearest takes the start (no error), sampled the row ahead (the first legal draw)."""
+    import torch
+
+    from contactplan.searchers.policy import PolicyPlanner
+
+    terrain, task, start, ahead, _ = _row_ahead()
+
+    class TwoLegal:
+        def sample(self, batch, *, generator=None, steps=None):
+            stones = batch["stones"][0]
+            targets = torch.stack([stones[list(s + s)] for s in (ahead, start)])
+            targets[0] += 0.005
+            return {"targets": targets}
+
+    robot, q = _standing(terrain)
+    for choose, expected in (("nearest", start), ("sampled", ahead)):
+        planner = PolicyPlanner(
+            TwoLegal(),
+            terrain,
+            robot,
+            generator=None,
+            steps=None,
+            max_calls=3,
+            candidates=2,
+            valid_jump=task.valid_jump,
+            choose=choose,
+        )
+        assert planner(0, q, np.zeros(18), [start]) == [expected, expected], choose
+        assert planner.calls[0]["valid"] is True
+
+
 def test_with_no_valid_candidate_the_planner_stays_takes_the_closest_or_holds_a_legal_first_jump():
     """Every candidate crossing its legs: stay jumps in place, closest takes it, first_jump stays (no
     legal first jump). Candidates whose first jump (one row ahead) is legal and whose second crosses the
