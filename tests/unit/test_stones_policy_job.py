@@ -83,10 +83,25 @@ def _standing(terrain):
     return Robot(), q
 
 
+def _planner(model, terrain, task, robot, candidates: int, **options):
+    """A PolicyPlanner of ``model`` under the task's kinematic rules, 3 calls at most, no noise generator."""
+    from contactplan.searchers.policy import PolicyPlanner
+
+    return PolicyPlanner(
+        model,
+        terrain,
+        robot,
+        generator=None,
+        steps=None,
+        max_calls=3,
+        candidates=candidates,
+        valid_jump=task.valid_jump,
+        **options,
+    )
+
+
 def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
     import torch
-
-    from contactplan.searchers.policy import PolicyPlanner
 
     terrain, task, start, ahead, crossed = _row_ahead()
 
@@ -100,16 +115,7 @@ def test_the_planner_keeps_the_candidate_that_obeys_the_rules():
 
     robot, q = _standing(terrain)
     for candidates, expected in ((2, ahead), (1, crossed)):
-        planner = PolicyPlanner(
-            TwoCandidates(),
-            terrain,
-            robot,
-            generator=None,
-            steps=None,
-            max_calls=3,
-            candidates=candidates,
-            valid_jump=task.valid_jump,
-        )
+        planner = _planner(TwoCandidates(), terrain, task, robot, candidates)
         out = planner(0, q, np.zeros(18), [start])
         assert out == [expected, expected]
         # one candidate: the paper's planner takes it as projected, with no test of the rules
@@ -120,8 +126,6 @@ def test_among_valid_candidates_nearest_takes_the_least_error_and_sampled_the_fi
     """Two legal candidates: drawn first the row ahead 5 mm off its stones, then the start exactly (a jump
     in place). nearest takes the start (no error), sampled the row ahead (the first legal draw)."""
     import torch
-
-    from contactplan.searchers.policy import PolicyPlanner
 
     terrain, task, start, ahead, _ = _row_ahead()
 
@@ -134,17 +138,7 @@ def test_among_valid_candidates_nearest_takes_the_least_error_and_sampled_the_fi
 
     robot, q = _standing(terrain)
     for choose, expected in (("nearest", start), ("sampled", ahead)):
-        planner = PolicyPlanner(
-            TwoLegal(),
-            terrain,
-            robot,
-            generator=None,
-            steps=None,
-            max_calls=3,
-            candidates=2,
-            valid_jump=task.valid_jump,
-            choose=choose,
-        )
+        planner = _planner(TwoLegal(), terrain, task, robot, 2, choose=choose)
         assert planner(0, q, np.zeros(18), [start]) == [expected, expected], choose
         assert planner.calls[0]["valid"] is True
 
@@ -154,8 +148,6 @@ def test_with_no_valid_candidate_the_planner_stays_takes_the_closest_or_holds_a_
     legal first jump). Candidates whose first jump (one row ahead) is legal and whose second crosses the
     legs: stay jumps in place, first_jump goes one row ahead and holds that stance."""
     import torch
-
-    from contactplan.searchers.policy import PolicyPlanner
 
     terrain, task, start, ahead, crossed = _row_ahead()
 
@@ -176,17 +168,7 @@ def test_with_no_valid_candidate_the_planner_stays_takes_the_closest_or_holds_a_
         ("first_jump", ahead + crossed, [ahead, ahead]),
     )
     for on_invalid, predicted, expected in cases:
-        planner = PolicyPlanner(
-            model(predicted),
-            terrain,
-            robot,
-            generator=None,
-            steps=None,
-            max_calls=3,
-            candidates=3,
-            valid_jump=task.valid_jump,
-            on_invalid=on_invalid,
-        )
+        planner = _planner(model(predicted), terrain, task, robot, 3, on_invalid=on_invalid)
         assert planner(0, q, np.zeros(18), [start]) == expected, (on_invalid, predicted)
         assert planner.calls[0]["valid"] is False
 
