@@ -30,6 +30,7 @@ from contactplan.jobs.locomotion import (
 from contactplan.jobs.stones_collect import MULTIMOD_PLANS, shifted_stance
 from contactplan.jobs.trials import task_seed, write_table
 from contactplan.registry import JOBS
+from contactplan.searchers.policy import CHOOSE, ON_INVALID, PROJECTIONS
 
 log = logging.getLogger(__name__)
 
@@ -109,6 +110,9 @@ class StonesPolicyJobConfig:
 
     def __post_init__(self) -> None:
         one_of(self, "experiment", EXPERIMENTS)
+        one_of(self, "on_invalid", ON_INVALID)
+        one_of(self, "choose", CHOOSE)
+        one_of(self, "projection", PROJECTIONS)
         # a label set to null is left out (job.policies.MLP=null: a run without it)
         object.__setattr__(self, "policies", {k: v for k, v in self.policies.items() if v is not None})
         alone = self.experiment == "dynamic_env" and self.mcts_replan  # MCTS's row needs no policy

@@ -18,6 +18,8 @@ from contactplan.registry import SEARCHERS
 ON_INVALID = ("stay", "closest", "first_jump")
 #: searcher.choose's choices (see PolicySearchConfig)
 CHOOSE = ("nearest", "sampled")
+#: searcher.projection's choices (see PolicySearchConfig)
+PROJECTIONS = ("stone", "stance")
 
 __all__ = ["PolicyPlanner", "PolicySearch", "PolicySearchConfig"]
 
@@ -81,9 +83,9 @@ class PolicySearchConfig:
         )
         require(self.choose in CHOOSE, "choose", f"must be one of {CHOOSE}, got {self.choose!r}")
         require(
-            self.projection in ("stone", "stance"),
+            self.projection in PROJECTIONS,
             "projection",
-            f"must be stone or stance, got {self.projection!r}",
+            f"must be one of {PROJECTIONS}, got {self.projection!r}",
         )
         require(self.runtime in RUNTIMES, "runtime", f"must be one of {RUNTIMES}, got {self.runtime!r}")
 

@@ -304,3 +304,14 @@ def test_the_experiments_sample_with_the_first_step_count():
     checkpoint = "checkpoints/stones_unet1d_multimod.pt"
     assert _policy_comp(comp, "Diffusion", checkpoint, job).searcher.cfg.sampling_steps == 4
     assert _policy_comp(comp, "Diffusion", checkpoint, job, 2).searcher.cfg.sampling_steps == 2
+
+
+@pytest.mark.parametrize("key", ["choose", "on_invalid", "projection"])
+def test_a_bad_planner_choice_is_refused_by_its_job_key(key: str) -> None:
+    from omegaconf import OmegaConf
+
+    from contactplan.config import ConfigError, make_config
+    from contactplan.jobs.stones_policy import StonesPolicyJobConfig
+
+    with pytest.raises(ConfigError, match=f"^job.{key} must be one of"):
+        make_config(StonesPolicyJobConfig, OmegaConf.create({key: "bogus"}), path="job")
