@@ -468,8 +468,6 @@ def _static_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[li
 def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[list[dict], dict[str, float]]:
     import torch
 
-    from contactplan.searchers.policy import PolicyPlanner
-
     goals = []
     m = 0
     while len(goals) < job.dynamic_maps and m < 10 * job.dynamic_maps:
@@ -503,22 +501,12 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
                         search_comp, terrain, first, np.random.default_rng(planner_seed)
                     )
                 else:
-                    live = comp.problem.task(terrain)  # the task on the stones left as they are removed
-                    planner = PolicyPlanner(
-                        pcomp.searcher.model,
-                        terrain,
+                    # the task on the stones left as they are removed: its rules, among the stones left
+                    planner = pcomp.searcher.planner(
+                        comp.problem.task(terrain),
                         comp.robot,
-                        generator=torch.Generator().manual_seed(planner_seed),
-                        steps=None,
-                        max_calls=job.max_calls,
-                        candidates=job.candidates,
-                        valid_jump=live.valid_jump,  # on the stones left
-                        legs_ok=pcomp.searcher.legs_check(task, terrain),  # among the stones left
-                        on_invalid=pcomp.searcher.cfg.on_invalid,
-                        choose=pcomp.searcher.cfg.choose,
-                        next_stances=live.next_stances if job.projection == "stance" else None,
-                        denoiser=pcomp.searcher.denoiser,
-                        snap=pcomp.searcher.cfg.snap,
+                        torch.Generator().manual_seed(planner_seed),
+                        legs_ok=pcomp.searcher.legs_check(task, terrain),
                     )
                 remover = StoneRemover(planner, terrain, stones, job.removed_per_jump, rng)
                 with torch.inference_mode():

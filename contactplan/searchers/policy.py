@@ -294,6 +294,27 @@ class PolicySearch:
         terrain = problem.terrain if terrain is None else terrain
         return lambda stances: gate.stance_legs_ok(terrain, stances)
 
+    def planner(self, task: Any, robot: Any, generator: Any, *, legs_ok: Any = None) -> PolicyPlanner:
+        """The planner of one run on ``task``'s terrain with this searcher's model and settings: the task's
+        kinematic rules (``valid_jump``) and, with ``projection=stance``, its stances one jump away;
+        ``legs_ok``: the leg test among candidates (:meth:`legs_check`; None: not asked)."""
+        return PolicyPlanner(
+            self.model,
+            task.terrain,
+            robot,
+            generator=generator,
+            steps=self.cfg.sampling_steps,
+            max_calls=self.cfg.max_calls,
+            candidates=self.cfg.candidates,
+            valid_jump=getattr(task, "valid_jump", None),
+            legs_ok=legs_ok,
+            on_invalid=self.cfg.on_invalid,
+            choose=self.cfg.choose,
+            next_stances=task.next_stances if self.cfg.projection == "stance" else None,
+            denoiser=self.denoiser,
+            snap=self.cfg.snap,
+        )
+
     def search(self, problem: Any, solver: Any, *, rng: np.random.Generator) -> SearchResult:
         import torch
 
@@ -305,22 +326,7 @@ class PolicySearch:
             )
         terrain = problem.terrain
         generator = torch.Generator().manual_seed(int(rng.integers(2**62)))
-        planner = PolicyPlanner(
-            self.model,
-            terrain,
-            executor.robot,
-            generator=generator,
-            steps=self.cfg.sampling_steps,
-            max_calls=self.cfg.max_calls,
-            candidates=self.cfg.candidates,
-            valid_jump=getattr(problem, "valid_jump", None),
-            legs_ok=self.legs_check(problem),
-            on_invalid=self.cfg.on_invalid,
-            choose=self.cfg.choose,
-            next_stances=problem.next_stances if self.cfg.projection == "stance" else None,
-            denoiser=self.denoiser,
-            snap=self.cfg.snap,
-        )
+        planner = self.planner(problem, executor.robot, generator, legs_ok=self.legs_check(problem))
         t0 = time.perf_counter()
         if self.cfg.time_limit_s is not None:
             planner.deadline = t0 + self.cfg.time_limit_s
