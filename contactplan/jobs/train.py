@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import logging
 import math
+import signal
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -24,6 +25,7 @@ from contactplan.config import (
     positive,
     require,
 )
+from contactplan.jobs.trials import NEUTRAL_KEYS, check_resume
 from contactplan.registry import JOBS, MODELS
 
 log = logging.getLogger(__name__)
@@ -43,6 +45,10 @@ MODEL_LOSS = {
 LOSS_SUBSET = {"policy_value": "feasible", "feasibility": "all"}
 #: ``contactplan.learning.datamodule.SUBSETS`` (not imported here: a config check imports no Lightning).
 SUBSETS = ("all", "labelled", "feasible")
+#: The run config a training run keeps (``train.config.json``) and a rerun into its directory must repeat to
+#: resume from its last checkpoint; the keys that do not change the trained model may differ.
+FINGERPRINT_FILE = "train.config.json"
+RESUME_NEUTRAL_KEYS = (*NEUTRAL_KEYS, "job.export", "job.export_dtype")
 #: ``contactplan.learning.datamodule.POLICY_FIELDS``.
 POLICY_FIELDS = ("policy", "policy_plans")
 
@@ -203,6 +209,28 @@ def plot_curves(metrics_csv: Path, out: Path, *, best_epoch: int | None = None) 
     return out
 
 
+def _rows_through_epoch(metrics_csv: Path, epoch: int) -> list[dict[str, str]]:
+    """The rows of Lightning's CSV log up to and including ``epoch`` (a resumed run redoes the later ones)."""
+    if not metrics_csv.exists():
+        return []
+    with open(metrics_csv, newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    return [r for r in rows if r.get("epoch") not in (None, "") and int(r["epoch"]) <= epoch]
+
+
+def _prepend_rows(metrics_csv: Path, earlier: list[dict[str, str]]) -> None:
+    """Write ``earlier`` rows before those of ``metrics_csv`` (the union of both headers)."""
+    rows = []
+    if metrics_csv.exists():
+        with open(metrics_csv, newline="") as fh:
+            rows = list(csv.DictReader(fh))
+    columns = sorted({key for row in earlier + rows for key in row})
+    with open(metrics_csv, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=columns)
+        writer.writeheader()
+        writer.writerows(earlier + rows)
+
+
 def _fit(
     cfg: DictConfig,
     job: TrainJobConfig,
@@ -215,6 +243,13 @@ def _fit(
 ) -> tuple[dict[str, float], dict[str, float], tuple[int, int, int, float]]:
     """Fit ``objective`` on ``data``, reload the best weights by ``val/loss`` into it and validate them.
 
+    A run directory that holds an interrupted fit (its ``lightning/checkpoints/last.ckpt``, written after
+    every epoch) resumes from it when the run config is the first run's (``train.config.json``; else a
+    ValueError names the keys that differ): the model, optimiser, schedule, EMA, best checkpoint, data
+    order and random generators (:class:`~contactplan.learning.random_state.RandomState`) go on as the
+    uninterrupted fit's, and its CSV log keeps the epochs before. SIGTERM stops a fit at a batch's end
+    with exit status 143.
+
     Returns:
         The last epoch's ``train/...`` metrics, the best model's ``val/...`` metrics and (epochs, steps,
         best epoch, fit time in s).
@@ -223,7 +258,24 @@ def _fit(
     import torch
     from lightning.pytorch.callbacks import EarlyStopping, ModelCheckpoint
     from lightning.pytorch.loggers import CSVLogger, WandbLogger
+    from lightning.pytorch.utilities.exceptions import SIGTERMException
 
+    from contactplan.learning.random_state import RandomState
+
+    last = run_dir / "lightning" / "checkpoints" / "last.ckpt"
+    check_resume(
+        run_dir,
+        cfg,
+        fingerprint_file=FINGERPRINT_FILE,
+        resuming=last.exists(),
+        what="a training run",
+        neutral=RESUME_NEUTRAL_KEYS,
+    )
+    earlier: list[dict[str, str]] = []
+    if last.exists():  # an interrupted run: go on from its last epoch (Lightning restores the whole state)
+        done = int(torch.load(last, map_location="cpu", weights_only=False)["epoch"])
+        earlier = _rows_through_epoch(run_dir / "lightning" / "metrics.csv", done)
+        log.info("train: resuming %s after epoch %d (of %d)", run_dir, done, job.max_epochs)
     loggers: list[Any] = [CSVLogger(save_dir=str(run_dir), name="lightning", version="")]
     if cfg.logger.name == "wandb":
         # the run's wandb run, when the logger has one, so that the curves and the final metrics are one run
@@ -241,7 +293,7 @@ def _fit(
         save_last=True,
         auto_insert_metric_name=False,
     )
-    callbacks: list[Any] = [best]
+    callbacks: list[Any] = [best, RandomState()]
     if job.patience is not None:
         # judged after each validation only (a run cut by max_steps mid-epoch has no val/loss at its end)
         callbacks.append(
@@ -266,8 +318,19 @@ def _fit(
         default_root_dir=str(run_dir),
     )
     start = time.perf_counter()
-    trainer.fit(objective, datamodule=data)
+    try:
+        trainer.fit(objective, datamodule=data, ckpt_path=str(last) if last.exists() else None)
+    except SIGTERMException:  # Lightning stopped at a batch's end; its exception would exit with status 0
+        log.error(
+            "train: stopped by SIGTERM in epoch %d; rerun with hydra.run.dir=%s to resume from %s",
+            trainer.current_epoch,
+            run_dir,
+            last if last.exists() else "its start (no epoch finished)",
+        )
+        raise SystemExit(128 + signal.SIGTERM) from None
     time_s = time.perf_counter() - start
+    if earlier:  # Lightning's CSV logger starts a new file: the epochs before the resume go first
+        _prepend_rows(run_dir / "lightning" / "metrics.csv", earlier)
     train_metrics = {k: float(v) for k, v in trainer.callback_metrics.items() if k.startswith("train/")}
     epochs, steps = trainer.current_epoch, trainer.global_step
 
@@ -361,6 +424,8 @@ def _write_model(
 def train_job(cfg: DictConfig, *, run_dir: Path, logger: Any) -> dict[str, float]:
     """Train ``job.model`` with the objective ``job.loss`` on ``job.dataset_dir``.
 
+    A rerun into the directory of an interrupted run (``hydra.run.dir=<it>``, the same config) resumes it
+    from its last epoch (:func:`_fit`).
     Writes Lightning's CSV log (``lightning/metrics.csv``; also the run's wandb run when ``logger=wandb``),
     its checkpoints (``lightning/checkpoints/``), the best model by ``val/loss`` as a contactplan checkpoint
     ``checkpoints/<model>.pt`` (``contactplan.learning.checkpoint.load_checkpoint``; also to ``job.export``

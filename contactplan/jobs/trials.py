@@ -107,15 +107,15 @@ def read_trials(path: Path) -> list[dict[str, Any]]:
     return rows
 
 
-def config_fingerprint(config: Any) -> dict[str, Any]:
-    """The part of a run config (a mapping or a DictConfig, resolved here) that decides the trials' results
-    (all but ``NEUTRAL_KEYS``)."""
+def config_fingerprint(config: Any, neutral: Sequence[str] = NEUTRAL_KEYS) -> dict[str, Any]:
+    """The part of a run config (a mapping or a DictConfig, resolved here) that decides the run's results
+    (all but the ``neutral`` keys, dotted)."""
     from omegaconf import DictConfig, OmegaConf
 
     if isinstance(config, DictConfig):
         config = OmegaConf.to_container(config, resolve=True)
     out = json.loads(json.dumps(config, default=str))
-    for key in NEUTRAL_KEYS:
+    for key in neutral:
         node = out
         *parents, leaf = key.split(".")
         for part in parents:
@@ -123,6 +123,35 @@ def config_fingerprint(config: Any) -> dict[str, Any]:
         if isinstance(node, dict):
             node.pop(leaf, None)
     return out
+
+
+def check_resume(
+    run_dir: Path,
+    config: Any,
+    *,
+    fingerprint_file: str,
+    resuming: bool,
+    what: str,
+    neutral: Sequence[str] = NEUTRAL_KEYS,
+) -> None:
+    """The guard of a rerun into a run directory that holds part of a run's results.
+
+    A fresh run (``resuming`` false) writes its config's fingerprint (:func:`config_fingerprint`) to
+    ``run_dir/fingerprint_file``; a resuming one compares its own with it and raises ValueError naming the
+    keys that differ (``what``: what the directory holds, for the message).
+    """
+    fingerprint = config_fingerprint(config, neutral)
+    path = Path(run_dir) / fingerprint_file
+    if resuming and path.exists():
+        changed = _differences(json.loads(path.read_text()), fingerprint)
+        if changed:
+            raise ValueError(
+                f"{run_dir} holds {what} of another config ({', '.join(changed[:5])} differ): "
+                "choose a new hydra.run.dir, or rerun with the same config to resume"
+            )
+    else:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(fingerprint, indent=1, sort_keys=True) + "\n")
 
 
 def _differences(a: Any, b: Any, path: str = "") -> list[str]:
@@ -166,18 +195,13 @@ class TrialRunner:
         self.path = self.run_dir / TRIALS_FILE
         self.logger, self.desc, self.progress = logger, desc, progress
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        fingerprint = config_fingerprint(config)
-        fp_path = self.run_dir / FINGERPRINT_FILE
-        if fp_path.exists() and self.path.exists():
-            before = json.loads(fp_path.read_text())
-            changed = _differences(before, fingerprint)
-            if changed:
-                raise ValueError(
-                    f"{self.run_dir} holds trials of another config ({', '.join(changed[:5])} differ): "
-                    "choose a new hydra.run.dir, or rerun with the same config to resume"
-                )
-        else:
-            fp_path.write_text(json.dumps(fingerprint, indent=1, sort_keys=True) + "\n")
+        check_resume(
+            self.run_dir,
+            config,
+            fingerprint_file=FINGERPRINT_FILE,
+            resuming=self.path.exists(),
+            what="trials",
+        )
 
     def run(
         self,

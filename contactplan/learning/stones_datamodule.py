@@ -188,6 +188,19 @@ class StonesDataModule(pl.LightningDataModule):
         self.train_set: TensorRows | None = None
         self.val_set: TensorRows | None = None
         self._train_batches: StoneBatches | None = None
+        self._train_generator_state: Tensor | None = None  # a resumed fit's (load_state_dict), not yet used
+
+    def state_dict(self) -> dict[str, Any]:
+        """The training batches' generator (kept in Lightning's checkpoints: a resumed fit goes on with the
+        orders, stone permutations and dropouts the uninterrupted one would draw)."""
+        if self._train_batches is None:
+            return {}
+        return {"train_generator": self._train_batches.generator.get_state()}
+
+    def load_state_dict(self, state_dict: dict[str, Any]) -> None:
+        self._train_generator_state = state_dict.get("train_generator")
+        if self._train_batches is not None and self._train_generator_state is not None:
+            self._train_batches.generator.set_state(self._train_generator_state)
 
     def setup(self, stage: str | None = None) -> None:
         if self.train_set is not None:
@@ -275,6 +288,8 @@ class StonesDataModule(pl.LightningDataModule):
                 fixed=False,
                 stone_dropout=self.stone_dropout,
             )
+            if self._train_generator_state is not None:
+                self._train_batches.generator.set_state(self._train_generator_state)
         return DataLoader(self._train_batches, batch_size=None)
 
     def val_dataloader(self) -> DataLoader:

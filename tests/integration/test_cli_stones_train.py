@@ -56,3 +56,65 @@ def test_each_stones_experiment_writes_a_checkpoint_that_reloads(
     batch = model.example_batch(2, generator=torch.Generator().manual_seed(0))
     out = model.sample(batch, generator=torch.Generator().manual_seed(0))
     assert out["targets"].shape == (2, 8, 3) and torch.isfinite(out["targets"]).all()
+
+
+def test_an_interrupted_training_resumes_to_the_uninterrupted_model(tmp_path: Path, dataset: Path):
+    """A run stopped by SIGTERM after its first epoch, rerun into its directory, goes on from its last
+    checkpoint and ends with the weights and curves of a run that was never stopped; a rerun there with
+    another training config is refused, naming the key."""
+    import csv
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from conftest import REPO
+
+    from contactplan.learning.checkpoint import load_checkpoint
+
+    overrides = [
+        "+experiment=stones_train_diffusion",
+        f"job.dataset_dir={dataset}",
+        "job.max_epochs=4",
+        "job.batch_size=4",
+        "job.progress=false",
+        "logger=none",
+        "job.model.widths=[16,32]",
+        "job.model.n_groups=4",
+        "job.warmup_steps=2",
+    ]
+    whole = run_contactplan(*overrides, run_dir=tmp_path / "whole")
+    stopped = tmp_path / "stopped"
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "WANDB_MODE": "offline"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "contactplan", f"hydra.run.dir={stopped}", *overrides],
+        cwd=REPO,
+        env=env,
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    last = stopped / "lightning" / "checkpoints" / "last.ckpt"
+    while not last.exists() and proc.poll() is None:
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGTERM)  # Lightning stops at the next batch
+    assert proc.wait(timeout=300) != 0, "the run ended before it was stopped: make its epochs longer"
+    assert not (stopped / "checkpoints" / "unet1d.pt").exists()
+
+    refused = run_contactplan(*overrides, "job.lr=0.01", run_dir=stopped, check=False)
+    assert refused.returncode != 0 and "job.lr" in refused.stderr + refused.stdout
+
+    resumed = run_contactplan(*overrides, run_dir=stopped)
+    assert "resuming" in resumed.stderr + resumed.stdout
+    assert resumed.metrics["train/epochs"] == whole.metrics["train/epochs"] == 4.0
+    a, _ = load_checkpoint(tmp_path / "whole" / "checkpoints" / "unet1d.pt")
+    b, _ = load_checkpoint(stopped / "checkpoints" / "unet1d.pt")
+    for (name, x), (_, y) in zip(a.state_dict().items(), b.state_dict().items(), strict=True):
+        assert torch.equal(x, y), name
+
+    def val_losses(run: Path) -> list[tuple[str, str]]:
+        with open(run / "lightning" / "metrics.csv", newline="") as fh:
+            return [(r["epoch"], r["val/loss"]) for r in csv.DictReader(fh) if r.get("val/loss")]
+
+    assert val_losses(stopped) == val_losses(tmp_path / "whole")
+    assert [e for e, _ in val_losses(stopped)] == ["0", "1", "2", "3"]
