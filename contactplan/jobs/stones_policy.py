@@ -84,7 +84,8 @@ class StonesPolicyJobConfig:
     # among the valid candidates: nearest (least projection error) or sampled (the first drawn)
     # (searcher=policy's choose)
     choose: str = "nearest"
-    # stone (each foot onto its nearest stone, the paper's) or stance (searcher=policy's projection)
+    # stone (each foot onto its nearest stone, the paper's), distinct (the four feet of a stance onto four
+    # different stones) or stance (searcher=policy's projection)
     projection: str = "stone"
     # diffusion policies: the sampler moves the denoised stances onto the available stones at every DDIM
     # step but the last (searcher=policy's snap; the MLP and the Pointer-Net have no such steps)

@@ -19,7 +19,7 @@ ON_INVALID = ("stay", "closest", "first_jump")
 #: searcher.choose's choices (see PolicySearchConfig)
 CHOOSE = ("nearest", "sampled")
 #: searcher.projection's choices (see PolicySearchConfig)
-PROJECTIONS = ("stone", "stance")
+PROJECTIONS = ("stone", "distinct", "stance")
 
 __all__ = ["PolicyPlanner", "PolicySearch", "PolicySearchConfig"]
 
@@ -53,8 +53,10 @@ class PolicySearchConfig:
     # draws again, within max_calls), closest (execute the one of least projection error) or first_jump
     # (the one of least error whose first jump obeys them, holding that stance as its second; none: stay)
     on_invalid: str = "stay"
-    # stone: each predicted foot onto its nearest available stone (the paper's); stance: each predicted
-    # stance onto the nearest whole stance one jump away under the search's kinematic rules
+    # stone: each predicted foot onto its nearest available stone (the paper's); distinct: each predicted
+    # stance's four feet onto four different stones, of least summed distance (the same as stone unless two
+    # feet would share one); stance: each predicted stance onto the nearest whole stance one jump away
+    # under the search's kinematic rules
     projection: str = "stone"
     # s of wall time after which the planner stops asking (the plan ends where it is); the safety net of
     # max_calls, the deterministic limit; null: none
@@ -112,6 +114,8 @@ class PolicyPlanner:
             error) or "sampled" (the first drawn; see PolicySearchConfig); next_stances:
             ``next_stances(stance)`` of the task ((M, 4) the stances one jump away), given: each
             predicted stance is projected onto the nearest of those as a whole instead of foot by foot.
+        distinct: each predicted stance's feet go to four different stones (``project_to_distinct_stones``)
+            instead of each foot to its nearest (ignored with ``next_stances``).
         deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
         denoiser: ``denoiser(batch)``: the network a diffusion model's ``sample`` steps with (``unet=``;
             e.g. :meth:`PolicySearch.denoiser`'s), None: the model's own.
@@ -142,9 +146,10 @@ class PolicyPlanner:
         deadline: float | None = None,
         denoiser: Any = None,
         snap: bool = False,
+        distinct: bool = False,
     ) -> None:
         self.model, self.terrain, self.robot = model, terrain, robot
-        self.snap = snap
+        self.snap, self.distinct = snap, distinct
         self.generator, self.steps, self.max_calls = generator, steps, max_calls
         self.candidates, self.valid_jump, self.deadline = candidates, valid_jump, deadline
         self.legs_ok, self.on_invalid, self.denoiser = legs_ok, on_invalid, denoiser
@@ -154,7 +159,12 @@ class PolicyPlanner:
     def __call__(self, stance: int, q: np.ndarray, v: np.ndarray, jumps: list) -> list | None:
         import torch
 
-        from contactplan.problems.stepping_stones.encoding import encode_sample, project_to_stones, to_world
+        from contactplan.problems.stepping_stones.encoding import (
+            encode_sample,
+            project_to_distinct_stones,
+            project_to_stones,
+            to_world,
+        )
 
         terrain = self.terrain
         if tuple(jumps[stance]) == tuple(terrain.goal):
@@ -182,6 +192,9 @@ class PolicyPlanner:
             errors = np.linalg.norm(world - terrain.stones[ids], axis=-1)
         elif self.next_stances is not None:
             ids, errors = self._project_stances(now, world)
+        elif self.distinct:
+            ids, errors = project_to_distinct_stones(terrain, world.reshape(2 * k, 4, 3))
+            ids, errors = ids.reshape(k, 8), errors.reshape(k, 8)
         else:
             flat_ids, flat_err = project_to_stones(terrain, world.reshape(-1, 3))
             ids, errors = flat_ids.reshape(k, 8), flat_err.reshape(k, 8)
@@ -313,6 +326,7 @@ class PolicySearch:
             next_stances=task.next_stances if self.cfg.projection == "stance" else None,
             denoiser=self.denoiser,
             snap=self.cfg.snap,
+            distinct=self.cfg.projection == "distinct",
         )
 
     def search(self, problem: Any, solver: Any, *, rng: np.random.Generator) -> SearchResult:

@@ -1,11 +1,14 @@
 """The locomotion policy's samples: base-frame features of a known state, masking, targets, projection."""
 
+import itertools
+
 import numpy as np
 import pytest
 
 from contactplan.problems.stepping_stones.encoding import (
     DemonstrationRecorder,
     encode_sample,
+    project_to_distinct_stones,
     project_to_stones,
     target_stances,
     to_world,
@@ -76,6 +79,31 @@ def test_projection_picks_the_nearest_available_stone_and_reports_the_distance(t
     assert ids[1] != removed and terrain.available[ids[1]]
     nearest = np.linalg.norm(terrain.stones[terrain.available] - terrain.stones[removed], axis=1).min()
     assert err[1] == pytest.approx(nearest)
+
+
+def test_distinct_projection_gives_four_stones_of_least_summed_distance(terrain):
+    avail = np.flatnonzero(terrain.available)
+    a, b = terrain.stones[avail[0]], terrain.stones[avail[5]]
+    # first stance: four feet near four different stones (each foot's nearest), as project_to_stones;
+    # second: all four feet on stone a, so each foot alone would land on a
+    apart = terrain.stones[list(terrain.start)] + [0.005, -0.003, 0.0]
+    crowded = np.stack([a + [0.02, 0.0, 0.0], a, a - [0.01, 0.0, 0.0], b])
+    ids, err = project_to_distinct_stones(terrain, np.stack([apart, crowded]))
+    alone, alone_err = project_to_stones(terrain, apart)
+    np.testing.assert_array_equal(ids[0], alone)
+    np.testing.assert_allclose(err[0], alone_err)
+    assert len(set(ids[1].tolist())) == 4 and terrain.available[ids[1]].all()
+    np.testing.assert_allclose(err[1], np.linalg.norm(crowded - terrain.stones[ids[1]], axis=1))
+    # no other choice of four different available stones is nearer in sum (brute force over the four
+    # stones nearest to each foot: an optimum uses no other)
+    dist = np.linalg.norm(crowded[:, None] - terrain.stones[avail][None], axis=-1)
+    near = np.unique(avail[np.argsort(dist, axis=1)[:, :4]])
+    best = min(
+        np.linalg.norm(crowded - terrain.stones[list(c)], axis=1).sum()
+        for c in itertools.permutations(near.tolist(), 4)
+    )
+    assert err[1].sum() == pytest.approx(best)
+    assert ids[1, 3] == avail[5]  # the foot alone near b keeps b
 
 
 def test_the_recorder_writes_base_frame_targets_of_the_plan(terrain):

@@ -202,6 +202,36 @@ def test_stance_projection_lands_on_a_whole_stance_one_jump_away():
     assert not any(ahead[0] in s for s in task.next_stances(start))
 
 
+def test_distinct_projection_puts_two_feet_predicted_on_one_stone_on_two_stones():
+    """FL and FR both predicted on FL's stone of the row ahead: foot by foot the stance repeats a stone
+    (which the plan format refuses); with ``distinct`` FR goes to the next nearest stone."""
+    from contactplan.searchers.policy import PolicyPlanner
+
+    terrain = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
+    start = terrain.start
+    ahead = tuple(i + 9 for i in start)
+
+    class Crowded:
+        def sample(self, batch, *, generator=None, steps=None):
+            stones = batch["stones"][0]
+            targets = stones[list(ahead + ahead)].clone()
+            targets[1] = targets[5] = targets[0]  # FR on FL's stone, in both stances
+            return {"targets": targets[None]}
+
+    robot, q = _standing(terrain)
+    for distinct in (False, True):
+        planner = PolicyPlanner(
+            Crowded(), terrain, robot, generator=None, steps=None, max_calls=3, distinct=distinct
+        )
+        first, second = planner(0, q, np.zeros(18), [start])
+        assert first == second and first[0] == ahead[0] and first[2:] == ahead[2:]
+        assert (first[1] == ahead[0]) is not distinct, distinct
+    # FR's stone: the nearest to FL's stone, and the error it reports is that distance
+    others = [i for i in np.flatnonzero(terrain.available) if i != ahead[0]]
+    gaps = np.linalg.norm(terrain.stones[others] - terrain.stones[ahead[0]], axis=1)
+    assert planner.calls[0]["projection_m"][1] == pytest.approx(gaps.min())
+
+
 def test_the_planner_prefers_the_candidate_whose_legs_pass():
     """Two candidates that both obey the jump rules: the closer one fails ``legs_ok``, so the other is kept;
     with no valid candidate passing, the legs test is not what decides."""

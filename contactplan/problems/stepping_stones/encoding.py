@@ -29,6 +29,7 @@ __all__ = [
     "STATE_DIM",
     "DemonstrationRecorder",
     "encode_sample",
+    "project_to_distinct_stones",
     "project_to_stones",
     "target_stances",
     "to_world",
@@ -100,6 +101,35 @@ def project_to_stones(terrain: Any, points: np.ndarray) -> tuple[np.ndarray, np.
     d = np.linalg.norm(np.asarray(points, dtype=float)[:, None, :] - tops[None, :, :], axis=-1)
     best = np.argmin(d, axis=1)
     return avail[best], d[np.arange(len(best)), best]
+
+
+def project_to_distinct_stones(terrain: Any, stances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Each predicted stance onto four different available stones, of least summed 3-D distance.
+
+    The assignment of the stance's 4 feet to the available stones (a 4 x N linear assignment); where each
+    foot's nearest stone is another one, that is the answer, the same as :func:`project_to_stones`. It
+    differs only where two feet would share a stone, which no stance can (the plan format refuses it).
+
+    Args:
+        terrain: the map (``stones``, ``available``; at least 4 available).
+        stances: (K, 4, 3) predicted foot positions (FL, FR, HL, HR), world frame, m.
+
+    Returns:
+        (ids (K, 4) int stone ids, errors (K, 4) distances to them, m).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    avail = np.flatnonzero(terrain.available)
+    if avail.size < 4:
+        raise ValueError(f"the map has {avail.size} available stones: a stance needs four different ones")
+    tops = np.asarray(terrain.stones, dtype=float)[avail]
+    d = np.linalg.norm(np.asarray(stances, dtype=float)[:, :, None, :] - tops[None, None], axis=-1)
+    cols = np.argmin(d, axis=2)
+    for k in range(len(d)):
+        if len(set(cols[k].tolist())) < 4:
+            _, cols[k] = linear_sum_assignment(d[k])
+    errors = np.take_along_axis(d, cols[..., None], axis=2)[..., 0]
+    return avail[cols], errors
 
 
 class DemonstrationRecorder:
