@@ -84,9 +84,9 @@ class StonesPolicyJobConfig:
     # among the valid candidates: nearest (least projection error) or sampled (the first drawn)
     # (searcher=policy's choose)
     choose: str = "nearest"
-    # stone (each foot onto its nearest stone, the paper's), distinct (the four feet of a stance onto four
-    # different stones) or stance (searcher=policy's projection)
-    projection: str = "stone"
+    # distinct (the four feet of a stance onto four different stones, nearest in sum), stone (each foot
+    # onto its nearest stone alone, the paper's literally) or stance (searcher=policy's projection)
+    projection: str = "distinct"
     # diffusion policies: the sampler moves the denoised stances onto the available stones at every DDIM
     # step but the last (searcher=policy's snap; the MLP and the Pointer-Net have no such steps)
     snap: bool = False

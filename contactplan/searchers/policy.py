@@ -19,7 +19,7 @@ ON_INVALID = ("stay", "closest", "first_jump")
 #: searcher.choose's choices (see PolicySearchConfig)
 CHOOSE = ("nearest", "sampled")
 #: searcher.projection's choices (see PolicySearchConfig)
-PROJECTIONS = ("stone", "distinct", "stance")
+PROJECTIONS = ("distinct", "stone", "stance")
 
 __all__ = ["PolicyPlanner", "PolicySearch", "PolicySearchConfig"]
 
@@ -53,11 +53,11 @@ class PolicySearchConfig:
     # draws again, within max_calls), closest (execute the one of least projection error) or first_jump
     # (the one of least error whose first jump obeys them, holding that stance as its second; none: stay)
     on_invalid: str = "stay"
-    # stone: each predicted foot onto its nearest available stone (the paper's); distinct: each predicted
-    # stance's four feet onto four different stones, of least summed distance (the same as stone unless two
-    # feet would share one); stance: each predicted stance onto the nearest whole stance one jump away
-    # under the search's kinematic rules
-    projection: str = "stone"
+    # distinct: each predicted stance's four feet onto four different available stones, of least summed
+    # distance (the paper's nearest stone per foot unless two feet would share one, a stance the plan
+    # format refuses); stone: each foot onto its nearest stone alone (the paper's, literally); stance: each
+    # predicted stance onto the nearest whole stance one jump away under the search's kinematic rules
+    projection: str = "distinct"
     # s of wall time after which the planner stops asking (the plan ends where it is); the safety net of
     # max_calls, the deterministic limit; null: none
     time_limit_s: float | None = None
