@@ -66,7 +66,7 @@ def counts(cfg: Any, *keys: str) -> None:
         require(ok, key, f"must be an integer >= 1, got {value!r}")
 
 
-def one_of(cfg: Any, key: str, allowed: Iterable[str]) -> None:
+def one_of(cfg: Any, key: str, allowed: Iterable[Any]) -> None:
     """``cfg.<key>`` is one of ``allowed``."""
     allowed = tuple(allowed)
     value = getattr(cfg, key)

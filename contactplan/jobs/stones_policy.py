@@ -87,6 +87,9 @@ class StonesPolicyJobConfig:
     # distinct (the four feet of a stance onto four different stones, nearest in sum), stone (each foot
     # onto its nearest stone alone, the paper's literally) or stance (searcher=policy's projection)
     projection: str = "distinct"
+    # 1 (a policy call before every jump, the paper's) or 2 (both predicted stances executed, a call every
+    # other jump; searcher=policy's stances_per_call)
+    stances_per_call: int = 1
     # diffusion policies: the sampler moves the denoised stances onto the available stones at every DDIM
     # step but the last (searcher=policy's snap; the MLP and the Pointer-Net have no such steps)
     snap: bool = False
@@ -114,6 +117,7 @@ class StonesPolicyJobConfig:
         one_of(self, "on_invalid", ON_INVALID)
         one_of(self, "choose", CHOOSE)
         one_of(self, "projection", PROJECTIONS)
+        one_of(self, "stances_per_call", (1, 2))
         # a label set to null is left out (job.policies.MLP=null: a run without it)
         object.__setattr__(self, "policies", {k: v for k, v in self.policies.items() if v is not None})
         alone = self.experiment == "dynamic_env" and self.mcts_replan  # MCTS's row needs no policy
@@ -146,6 +150,7 @@ def _policy_comp(
             on_invalid=job.on_invalid,
             choose=job.choose,
             projection=job.projection,
+            stances_per_call=job.stances_per_call,
         )
     except (ValueError, OSError) as err:
         raise ConfigError(f"job.policies.{label}", str(err)) from err

@@ -58,6 +58,11 @@ class PolicySearchConfig:
     # format refuses); stone: each foot onto its nearest stone alone (the paper's, literally); stance: each
     # predicted stance onto the nearest whole stance one jump away under the search's kinematic rules
     projection: str = "distinct"
+    # stances executed per call: 1, the paper's (a call before every jump, the second stance a preview the
+    # next call replaces); 2, both predicted stances (a call every other jump, as a diffusion policy
+    # executes its action chunk; the MPC then sees no stance after the second: it plans to stand there).
+    # A call is made anyway where a stone of the kept stance has vanished.
+    stances_per_call: int = 1
     # s of wall time after which the planner stops asking (the plan ends where it is); the safety net of
     # max_calls, the deterministic limit; null: none
     time_limit_s: float | None = None
@@ -76,6 +81,11 @@ class PolicySearchConfig:
         require(ok, "sampling_steps", f"must be an integer >= 1 or null, got {steps!r}")
         require(isinstance(self.max_calls, int) and self.max_calls >= 1, "max_calls", "must be >= 1")
         require(isinstance(self.candidates, int) and self.candidates >= 1, "candidates", "must be >= 1")
+        require(
+            self.stances_per_call in (1, 2),
+            "stances_per_call",
+            f"must be 1 or 2, got {self.stances_per_call!r}",
+        )
         limit = self.time_limit_s
         require(limit is None or limit > 0, "time_limit_s", f"must be > 0 or null, got {limit!r}")
         require(
@@ -121,6 +131,9 @@ class PolicyPlanner:
             e.g. :meth:`PolicySearch.denoiser`'s), None: the model's own.
         snap: a diffusion model's sampler moves its denoised stances onto the available stones at every
             step but the last (``UNet1D.sample``'s ``snap``).
+        stances_per_call: 1 (a call at every stance) or 2 (both stances of a call are executed: at the
+            stance after a call the plan is kept, unless a stone of its next stance is no longer available
+            or the call jumped in place).
 
     Attributes:
         calls: one dict per call: ``stance`` (its index), ``latency_ms`` (the model's sample call),
@@ -147,9 +160,10 @@ class PolicyPlanner:
         denoiser: Any = None,
         snap: bool = False,
         distinct: bool = False,
+        stances_per_call: int = 1,
     ) -> None:
         self.model, self.terrain, self.robot = model, terrain, robot
-        self.snap, self.distinct = snap, distinct
+        self.snap, self.distinct, self.stances_per_call = snap, distinct, stances_per_call
         self.generator, self.steps, self.max_calls = generator, steps, max_calls
         self.candidates, self.valid_jump, self.deadline = candidates, valid_jump, deadline
         self.legs_ok, self.on_invalid, self.denoiser = legs_ok, on_invalid, denoiser
@@ -173,6 +187,8 @@ class PolicyPlanner:
             self.deadline is not None and time.perf_counter() > self.deadline
         ):
             return None  # the plan ends where it is (not at the goal: a failure)
+        if self.stances_per_call == 2 and self._keeps(stance, jumps):
+            return None  # the last call's second stance comes next, as planned
         sample = encode_sample(terrain, q, v, self.robot.foot_positions(q), terrain.goal)
         k = self.candidates
         batch = {
@@ -229,6 +245,15 @@ class PolicyPlanner:
             }
         )
         return [first] if first == tuple(terrain.goal) else [first, second]
+
+    def _keeps(self, stance: int, jumps: list) -> bool:
+        """Whether the last call, made at the stance before, planned the stance after this one (a second
+        stance it did not jump in place for) and its stones are all still available."""
+        if not self.calls or self.calls[-1]["stance"] != stance - 1 or len(jumps) <= stance + 1:
+            return False
+        first, second = self.calls[-1]["stances"]
+        moved = first != tuple(int(i) for i in jumps[stance - 1]) or second != first
+        return moved and bool(self.terrain.available[list(jumps[stance + 1])].all())
 
     def _project_stances(self, now: tuple[int, ...], world: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Each candidate's two stances ((K, 8, 3) world predictions) projected onto whole stances: the
@@ -327,6 +352,7 @@ class PolicySearch:
             denoiser=self.denoiser,
             snap=self.cfg.snap,
             distinct=self.cfg.projection == "distinct",
+            stances_per_call=self.cfg.stances_per_call,
         )
 
     def search(self, problem: Any, solver: Any, *, rng: np.random.Generator) -> SearchResult:

@@ -7,7 +7,7 @@ import pytest
 from contactplan.jobs.locomotion import StoneRemover
 from contactplan.jobs.stones_policy import canonical
 from contactplan.problems.stepping_stones.encoding import encode_sample
-from contactplan.problems.stepping_stones.terrain import generate_terrain
+from contactplan.problems.stepping_stones.terrain import generate_terrain, terrain_with_goal
 
 
 def test_a_plan_is_compared_without_its_in_place_start_jumps():
@@ -232,6 +232,51 @@ def test_distinct_projection_puts_two_feet_predicted_on_one_stone_on_two_stones(
     assert planner.calls[0]["projection_m"][1] == pytest.approx(gaps.min())
 
 
+def test_with_two_stances_per_call_the_planner_asks_every_other_stance():
+    """A model that walks one row per stance: with stances_per_call=2 the stance after a call keeps the
+    call's second stance (no call), unless one of its stones has vanished; 1 asks at every stance."""
+    import torch
+
+    from contactplan.searchers.policy import PolicyPlanner
+
+    base = generate_terrain(rng=np.random.default_rng(1), n_removed=0)
+    rows = [tuple(i + 9 * k for i in base.start) for k in range(4)]
+    terrain = terrain_with_goal(base, rows[3])
+    start = terrain.start
+
+    class Walk:  # the next two rows ahead of the stance the feet stand on
+        def sample(self, batch, *, generator=None, steps=None):
+            feet = batch["state"][0, :12].reshape(4, 3)
+            stones = batch["stones"][0]
+            k = int(torch.argmin(torch.linalg.norm(stones[[r[0] for r in rows]] - feet[0], dim=1)))
+            return {"targets": stones[list(rows[k + 1] + rows[k + 2])][None]}
+
+    class Robot:
+        def __init__(self):
+            self.at = 0
+
+        def foot_positions(self, q):
+            return terrain.stones[list(rows[self.at])]
+
+    q = np.zeros(19)
+    q[2], q[6] = 0.3, 1.0
+    for per_call, asked in ((1, [0, 1]), (2, [0])):
+        robot = Robot()
+        planner = PolicyPlanner(
+            Walk(), terrain, robot, generator=None, steps=None, max_calls=5, stances_per_call=per_call
+        )
+        jumps = [start] + planner(0, q, np.zeros(18), [start])
+        assert jumps == rows[:3]
+        robot.at = 1
+        ahead = planner(1, q, np.zeros(18), jumps)
+        assert [c["stance"] for c in planner.calls] == asked
+        assert ahead == (None if per_call == 2 else [rows[2], rows[3]])
+    # a stone of the kept stance vanishes: the planner asks again
+    terrain.removed = np.append(terrain.removed, rows[2][0]).astype(int)
+    assert planner(1, q, np.zeros(18), jumps) is not None
+    assert [c["stance"] for c in planner.calls] == [0, 1]
+
+
 def test_the_planner_prefers_the_candidate_whose_legs_pass():
     """Two candidates that both obey the jump rules: the closer one fails ``legs_ok``, so the other is kept;
     with no valid candidate passing, the legs test is not what decides."""
@@ -336,12 +381,15 @@ def test_the_experiments_sample_with_the_first_step_count():
     assert _policy_comp(comp, "Diffusion", checkpoint, job, 2).searcher.cfg.sampling_steps == 2
 
 
-@pytest.mark.parametrize("key", ["choose", "on_invalid", "projection"])
-def test_a_bad_planner_choice_is_refused_by_its_job_key(key: str) -> None:
+@pytest.mark.parametrize(
+    ("key", "value"),
+    [("choose", "bogus"), ("on_invalid", "bogus"), ("projection", "bogus"), ("stances_per_call", 3)],
+)
+def test_a_bad_planner_choice_is_refused_by_its_job_key(key: str, value) -> None:
     from omegaconf import OmegaConf
 
     from contactplan.config import ConfigError, make_config
     from contactplan.jobs.stones_policy import StonesPolicyJobConfig
 
     with pytest.raises(ConfigError, match=f"^job.{key} must be one of"):
-        make_config(StonesPolicyJobConfig, OmegaConf.create({key: "bogus"}), path="job")
+        make_config(StonesPolicyJobConfig, OmegaConf.create({key: value}), path="job")
