@@ -114,46 +114,19 @@ def plan_stones_task(
     execution = ev.solution
     # the stances executed (a policy plans them as it goes), else the search's plan
     jumps = [tuple(s) for s in getattr(execution, "jumps", None) or task.jump_list(result.state)]
-    gait = comp.checker.gait
-    centroidal = _whole_plan_centroidal(comp, task, jumps)
-    plan = plan_json(
+    plan, violations = stones_plan_file(
         task,
+        comp,
         jumps,
-        centroidal=centroidal,
-        execution={
-            "simulator": comp.simulator_name,
-            "dt": comp.simulator.dt,
-            "success": bool(execution.success),
-            "duration_s": float(execution.duration_s),
-            "base": execution.base,
-            "final_feet_stones": list(execution.final_feet_stones),
-            "reason": execution.reason,
-            "peak_torque_Nm": float(execution.peak_torque),
-            "stats": {k: float(v) for k, v in execution.stats.items()},
-        }
-        if hasattr(execution, "base")  # only a physics check executes the plan
-        else None,
-        reported={
+        execution,
+        {
             "found": result.status == "found",
             "solve_time_s": result.time_s,
             "dynamic_checks": result.n_checks,
             "planner": comp.planner,
             "status": result.status,
-            "dynamics_residual": float(centroidal["dynamics_residual"]),
         },
-        robot_mass=float(comp.robot.mass),
-        gait={
-            "name": "jump",
-            "period": gait.period,
-            "stance_fraction": gait.stance_fraction,
-            "knot_dt": gait.knot_dt,
-            "mu": gait.mu,
-            "com_height": gait.com_height,
-            "swing_height": gait.swing_height,
-        },
-        dynamics_tol=float(comp.solver.tol),
     )
-    violations = check_stepping_stones_plan(plan, dynamics_tol=float(comp.solver.tol))
     if violations and result.status == "found":
         log.warning(
             "plan of map seed %s breaks the plan format: %s", task.terrain.seed, "; ".join(violations[:5])
@@ -299,6 +272,47 @@ def audit_gate(task: Any, comp: LocomotionComponents, n: int) -> dict[str, int]:
             audited += 1
     counts = _check_counts(task)
     return {"gate_audited": audited, **{k: counts[k] for k in CHECK_COUNT_COLUMNS}}
+
+
+def stones_plan_file(
+    task: Any, comp: LocomotionComponents, jumps: list, execution: Any, reported: dict
+) -> tuple[dict, list[str]]:
+    """The stepping-stone plan file of ``jumps`` on ``task``'s map (its centroidal solution from rest,
+    ``execution`` where it is a physics run, ``reported`` with the dynamics residual added) and the rules
+    of the format it breaks (``check_stepping_stones_plan``; empty: valid)."""
+    gait = comp.checker.gait
+    centroidal = _whole_plan_centroidal(comp, task, jumps)
+    plan = plan_json(
+        task,
+        jumps,
+        centroidal=centroidal,
+        execution={
+            "simulator": comp.simulator_name,
+            "dt": comp.simulator.dt,
+            "success": bool(execution.success),
+            "duration_s": float(execution.duration_s),
+            "base": execution.base,
+            "final_feet_stones": list(execution.final_feet_stones),
+            "reason": execution.reason,
+            "peak_torque_Nm": float(execution.peak_torque),
+            "stats": {k: float(v) for k, v in execution.stats.items()},
+        }
+        if hasattr(execution, "base")  # only a physics check executes the plan
+        else None,
+        reported={**reported, "dynamics_residual": float(centroidal["dynamics_residual"])},
+        robot_mass=float(comp.robot.mass),
+        gait={
+            "name": "jump",
+            "period": gait.period,
+            "stance_fraction": gait.stance_fraction,
+            "knot_dt": gait.knot_dt,
+            "mu": gait.mu,
+            "com_height": gait.com_height,
+            "swing_height": gait.swing_height,
+        },
+        dynamics_tol=float(comp.solver.tol),
+    )
+    return plan, check_stepping_stones_plan(plan, dynamics_tol=float(comp.solver.tol))
 
 
 def _whole_plan_centroidal(comp: LocomotionComponents, task: Any, jumps: list) -> dict:

@@ -26,6 +26,7 @@ from contactplan.jobs.locomotion import (
     StoneRemover,
     build_locomotion,
     plan_stones_task,
+    stones_plan_file,
 )
 from contactplan.jobs.stones_collect import MULTIMOD_PLANS, shifted_stance
 from contactplan.jobs.trials import task_seed, write_table
@@ -57,7 +58,9 @@ class StonesPolicyJobConfig:
     ``dynamic_env``: ``dynamic_maps`` maps with a diagonal goal that MCTS solves, ``dynamic_trials`` runs
     each; before every jump ``removed_per_jump`` stones of MCTS's plan (not under the feet, not the goal)
     are removed: they vanish from the simulated scene, are masked for the policy and are never a foothold
-    after (a foot on one is off the stones). With ``mcts_replan`` the method itself is a row too: it
+    after (a foot on one is off the stones). A run at the goal writes its plan file on the map as the run
+    began (``reported.removed_before_calls``: the stones taken before each call) and succeeds where that
+    file passes the plan check, as in static_env. With ``mcts_replan`` the method itself is a row too: it
     follows its plan and searches again from the current stance whenever a stone of the plan vanishes.
     The diffusion policies sample with ``sampling_steps[0]`` DDIM steps (15, the paper's, by default) in
     every experiment but ``policy_latency``, which measures, per step count of ``sampling_steps``, the
@@ -515,11 +518,36 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
                         legs_ok=pcomp.searcher.legs_check(task, terrain),
                     )
                 remover = StoneRemover(planner, terrain, stones, job.removed_per_jump, rng)
+                t0 = time.perf_counter()
                 with torch.inference_mode():
                     result = executor.run(
                         terrain, [terrain.start], comp.solver, on_stance=remover, goal=terrain.goal
                     )
-                success = bool(result.success) and tuple(result.jumps[-1]) == tuple(terrain.goal)
+                wall = time.perf_counter() - t0  # the closed-loop run: the plan is made as it goes
+                at_goal = bool(result.success) and tuple(result.jumps[-1]) == tuple(terrain.goal)
+                run_plan, violations = {}, []
+                if at_goal:  # its plan file, on the map as the run began (the stones removed on the way in
+                    # reported.removed_before_calls: the stones taken before each policy call)
+                    run_plan, violations = stones_plan_file(
+                        task,
+                        comp,
+                        [tuple(int(i) for i in s) for s in result.jumps],
+                        result,
+                        {
+                            "found": True,
+                            "solve_time_s": wall,
+                            "planner": label,
+                            "status": "found",
+                            "dynamic_checks": 1,
+                            "removed_before_calls": remover.removed,
+                        },
+                    )
+                # as in static_env: a run at the goal whose stances break the plan format fails by it
+                success = at_goal and not violations
+                reason = getattr(planner, "failure", "") or result.reason
+                if at_goal and violations:
+                    reason = f"plan format: {violations[0]}"
+                path = run_dir / "plans" / label / "dynamic" / f"goal_{g}_trial_{t:02d}.json"
                 calls = getattr(planner, "calls", None)  # MCTS steps on the stones: no projection
                 errors = np.concatenate([c["projection_m"] for c in calls]) if calls else np.zeros(1)
                 rows.append(
@@ -529,13 +557,14 @@ def _dynamic_env(job: Any, cfg: DictConfig, comp: Any, run_dir: Path) -> tuple[l
                         "trial": t,
                         "success": success,
                         # MCTS's row: a run that ends where a search found no plan says why
-                        "reason": getattr(planner, "failure", "") or result.reason,
+                        "reason": reason,
                         "jumps": len(result.jumps) - 1,
                         "removed": sum(len(r) for r in remover.removed),
                         "plan": " ".join("-".join(str(i) for i in s) for s in canonical(result.jumps)),
                         "projection_mm_mean": 1e3 * float(errors.mean()),
                         "projection_mm_max": 1e3 * float(errors.max()),
                         "searches": getattr(planner, "searches", ""),
+                        "plan_file": _save(run_plan, path),
                     }
                 )
     summary = []

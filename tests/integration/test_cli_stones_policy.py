@@ -145,12 +145,13 @@ def test_demonstrations_need_the_physics_checker(tmp_path: Path) -> None:
 
 
 def test_dynamic_env_runs_mcts_searching_again_as_stones_vanish(tmp_path: Path) -> None:
-    """The dynamic environment with MCTS's own row (no policy): every trial loses stones before its jumps
-    and either reaches the goal or says why it stopped (a search that found no plan names the stance)."""
+    """The dynamic environment with the shipped diffusion policy and MCTS's own row: every trial loses
+    stones before its jumps and either reaches the goal or says why it stopped (a search that found no
+    plan names the stance); a run at the goal writes a plan file, which passes the plan check where the
+    run counts as a success."""
     run = run_contactplan(
         "+experiment=stones_dynamic_env",
         "job.mcts_replan=true",
-        "job.policies.Diffusion=null",
         "job.policies.Diffusion-local=null",
         "job.dynamic_maps=1",
         "job.dynamic_trials=2",
@@ -159,13 +160,22 @@ def test_dynamic_env_runs_mcts_searching_again_as_stones_vanish(tmp_path: Path) 
     )
     summary = (run.run_dir / "dynamic_env.csv").read_text().splitlines()
     assert summary[0].startswith("policy,goals,trials,success_rate,removed_per_trial")
-    assert summary[1].startswith("MCTS (re-plan),1,2,")
+    assert summary[1].startswith("Diffusion,1,2,") and summary[2].startswith("MCTS (re-plan),1,2,")
     with (run.run_dir / "runs.csv").open() as f:
         rows = list(csv.DictReader(f))
-    assert len(rows) == 2
+    assert len(rows) == 4 and any(row["plan_file"] for row in rows)
     for row in rows:
-        assert int(row["removed"]) >= 2 and int(row["searches"]) >= 1  # the first removal hits the plan
+        assert int(row["removed"]) >= 2  # before the first jump
+        if row["policy"] == "MCTS (re-plan)":
+            assert int(row["searches"]) >= 1  # the first removal hits the plan
         assert row["success"] == "True" or row["reason"], row
+        # a run at the goal writes its plan file, on the map as it began; a success is a valid one
+        if row["plan_file"]:
+            plan = load_plan(row["plan_file"])
+            assert plan["jumps"][-1] == plan["goal"] and len(plan["reported"]["removed_before_calls"]) >= 1
+            assert (check_stepping_stones_plan(plan, dynamics_tol=1e-3) == []) == (row["success"] == "True")
+        else:
+            assert row["success"] == "False"
 
 
 def test_static_env_without_its_training_data_names_the_key_before_searching(tmp_path: Path) -> None:
