@@ -11,6 +11,7 @@ import numpy as np
 
 from contactplan.config import configure, require
 from contactplan.models.latency import RUNTIMES
+from contactplan.plans.stepping_stones import MAX_STEP_XY_M
 from contactplan.problems.base import Evaluation, SearchResult
 from contactplan.registry import SEARCHERS
 
@@ -53,10 +54,12 @@ class PolicySearchConfig:
     # draws again, within max_calls), closest (execute the one of least projection error) or first_jump
     # (the one of least error whose first jump obeys them, holding that stance as its second; none: stay)
     on_invalid: str = "stay"
-    # distinct: each predicted stance's four feet onto four different available stones, of least summed
-    # distance (the paper's nearest stone per foot unless two feet would share one, a stance the plan
-    # format refuses); stone: each foot onto its nearest stone alone (the paper's, literally); stance: each
-    # predicted stance onto the nearest whole stance one jump away under the search's kinematic rules
+    # distinct: each predicted stance's four feet onto four different available stones, each within the
+    # plan format's 0.35 m step of its stone before where it can, of least summed distance (the paper's
+    # nearest stone per foot unless two feet would share one or a foot would step too far, stances the
+    # plan format refuses); stone: each foot onto its nearest stone alone (the paper's, literally);
+    # stance: each predicted stance onto the nearest whole stance one jump away under the search's
+    # kinematic rules
     projection: str = "distinct"
     # stances executed per call: 1, the paper's (a call before every jump, the second stance a preview the
     # next call replaces); 2, both predicted stances (a call every other jump, as a diffusion policy
@@ -124,7 +127,8 @@ class PolicyPlanner:
             error) or "sampled" (the first drawn; see PolicySearchConfig); next_stances:
             ``next_stances(stance)`` of the task ((M, 4) the stances one jump away), given: each
             predicted stance is projected onto the nearest of those as a whole instead of foot by foot.
-        distinct: each predicted stance's feet go to four different stones (``project_to_distinct_stones``)
+        distinct: each predicted stance's feet go to four different stones, each within the plan format's
+            step (``MAX_STEP_XY_M``) of its stone before where it can (``project_to_distinct_stones``),
             instead of each foot to its nearest (ignored with ``next_stances``).
         deadline: ``time.perf_counter()`` after which it asks no more (None: no wall-clock limit).
         denoiser: ``denoiser(batch)``: the network a diffusion model's ``sample`` steps with (``unet=``;
@@ -208,9 +212,11 @@ class PolicyPlanner:
             errors = np.linalg.norm(world - terrain.stones[ids], axis=-1)
         elif self.next_stances is not None:
             ids, errors = self._project_stances(now, world)
-        elif self.distinct:
-            ids, errors = project_to_distinct_stones(terrain, world.reshape(2 * k, 4, 3))
-            ids, errors = ids.reshape(k, 8), errors.reshape(k, 8)
+        elif self.distinct:  # the first stance from the stones under the feet, the second from the first
+            stones = terrain.stones
+            ids1, err1 = project_to_distinct_stones(terrain, world[:, :4], stones[list(now)], MAX_STEP_XY_M)
+            ids2, err2 = project_to_distinct_stones(terrain, world[:, 4:], stones[ids1], MAX_STEP_XY_M)
+            ids, errors = np.hstack([ids1, ids2]), np.hstack([err1, err2])
         else:
             flat_ids, flat_err = project_to_stones(terrain, world.reshape(-1, 3))
             ids, errors = flat_ids.reshape(k, 8), flat_err.reshape(k, 8)

@@ -106,6 +106,28 @@ def test_distinct_projection_gives_four_stones_of_least_summed_distance(terrain)
     assert ids[1, 3] == avail[5]  # the foot alone near b keeps b
 
 
+def test_distinct_projection_keeps_each_foot_within_its_step_where_it_can(terrain):
+    from contactplan.plans.stepping_stones import MAX_STEP_XY_M
+
+    start = terrain.stones[list(terrain.start)]
+    far = start + [0.45, 0.0, 0.0]  # every foot 0.45 m ahead: its nearest stones lie beyond the step
+    free, _ = project_to_stones(terrain, far)
+    assert (np.linalg.norm(terrain.stones[free, :2] - start[:, :2], axis=1) > MAX_STEP_XY_M).any()
+    ids, err = project_to_distinct_stones(terrain, far[None], start, MAX_STEP_XY_M)
+    steps = np.linalg.norm(terrain.stones[ids[0], :2] - start[:, :2], axis=1)
+    assert (steps <= MAX_STEP_XY_M + 1e-12).all() and len(set(ids[0].tolist())) == 4
+    np.testing.assert_allclose(err[0], np.linalg.norm(far - terrain.stones[ids[0]], axis=1))
+    # each foot on the available stone nearest its prediction among those within its step (here they
+    # differ, so no assignment is needed)
+    avail = np.flatnonzero(terrain.available)
+    for j in range(4):
+        within = avail[np.linalg.norm(terrain.stones[avail, :2] - start[j, :2], axis=1) <= MAX_STEP_XY_M]
+        nearest = within[np.argmin(np.linalg.norm(terrain.stones[within] - far[j], axis=1))]
+        assert ids[0, j] == nearest
+    # without a step bound it is the foot-by-foot projection again
+    np.testing.assert_array_equal(project_to_distinct_stones(terrain, far[None])[0][0], free)
+
+
 def test_the_recorder_writes_base_frame_targets_of_the_plan(terrain):
     class Robot:
         def foot_positions(self, q):

@@ -103,16 +103,23 @@ def project_to_stones(terrain: Any, points: np.ndarray) -> tuple[np.ndarray, np.
     return avail[best], d[np.arange(len(best)), best]
 
 
-def project_to_distinct_stones(terrain: Any, stances: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Each predicted stance onto four different available stones, of least summed 3-D distance.
+def project_to_distinct_stones(
+    terrain: Any, stances: np.ndarray, previous: np.ndarray | None = None, max_step: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Each predicted stance onto four different available stones, of least summed 3-D distance, each
+    foot within ``max_step`` (xy) of where it stands before where that can be.
 
     The assignment of the stance's 4 feet to the available stones (a 4 x N linear assignment); where each
-    foot's nearest stone is another one, that is the answer, the same as :func:`project_to_stones`. It
-    differs only where two feet would share a stone, which no stance can (the plan format refuses it).
+    foot's nearest stone is another one and within its step, that is the answer, the same as
+    :func:`project_to_stones`. Otherwise no two feet share a stone (no stance can: the plan format refuses
+    it), and a stone beyond a foot's step costs 100 m more: the fewest feet beyond their step first, then
+    the least distance.
 
     Args:
         terrain: the map (``stones``, ``available``; at least 4 available).
         stances: (K, 4, 3) predicted foot positions (FL, FR, HL, HR), world frame, m.
+        previous: (K, 4, 3) or (4, 3): the stones the feet leave (world, m); None: no step bound.
+        max_step: the longest step, m, in xy (the plan format's ``MAX_STEP_XY_M``); None: no bound.
 
     Returns:
         (ids (K, 4) int stone ids, errors (K, 4) distances to them, m).
@@ -124,10 +131,15 @@ def project_to_distinct_stones(terrain: Any, stances: np.ndarray) -> tuple[np.nd
         raise ValueError(f"the map has {avail.size} available stones: a stance needs four different ones")
     tops = np.asarray(terrain.stones, dtype=float)[avail]
     d = np.linalg.norm(np.asarray(stances, dtype=float)[:, :, None, :] - tops[None, None], axis=-1)
-    cols = np.argmin(d, axis=2)
+    cost = d
+    if previous is not None and max_step is not None:
+        prev = np.broadcast_to(np.asarray(previous, dtype=float), d.shape[:2] + (3,))
+        step = np.linalg.norm(prev[:, :, None, :2] - tops[None, None, :, :2], axis=-1)
+        cost = d + 100.0 * (step > max_step + 1e-12)
+    cols = np.argmin(cost, axis=2)
     for k in range(len(d)):
         if len(set(cols[k].tolist())) < 4:
-            _, cols[k] = linear_sum_assignment(d[k])
+            _, cols[k] = linear_sum_assignment(cost[k])
     errors = np.take_along_axis(d, cols[..., None], axis=2)[..., 0]
     return avail[cols], errors
 
