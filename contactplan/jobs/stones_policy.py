@@ -87,8 +87,9 @@ class StonesPolicyJobConfig:
     # among the valid candidates: nearest (least projection error) or sampled (the first drawn)
     # (searcher=policy's choose)
     choose: str = "nearest"
-    # distinct (the four feet of a stance onto four different stones, nearest in sum), stone (each foot
-    # onto its nearest stone alone, the paper's literally) or stance (searcher=policy's projection)
+    # distinct (the four feet of a stance onto four different stones, nearest in sum, each within the plan
+    # format's step where it can), stone (each foot onto its nearest stone alone, the paper's literally)
+    # or stance (searcher=policy's projection)
     projection: str = "distinct"
     # 1 (a policy call before every jump, the paper's) or 2 (both predicted stances executed, a call every
     # other jump; searcher=policy's stances_per_call)
