@@ -360,7 +360,11 @@ class CentroidalADMMConfig:
     rho: float = 5e4  # penalty on the dynamics residual (m, m/s, (L/m)/moment_scale in m/s)
     max_iters: int = 100  # ADMM iterations at most
     tol: float = 1e-3  # dynamics violation for convergence (m/s, m, m²/s)
-    weight_com: tuple[float, float, float] = (1e3, 1e3, 1e4)  # 1/m², CoM tracking per axis
+    # 1/m², CoM tracking per axis. z was 1e4: under the force bounds the jump gait's CoM then ran 5-7 cm
+    # below its reference at every landing, and crouching before a backward jump put a front knee on the
+    # stone behind (README "MPC height weight"); 3e4 keeps it about 2 cm higher for 4 ADMM iterations per
+    # solve instead of 3, 1e5 about 3 cm for 9 and some solves at max_iters.
+    weight_com: tuple[float, float, float] = (1e3, 1e3, 3e4)
     weight_com_velocity: tuple[float, float, float] = (10.0, 10.0, 10.0)  # s²/m², on ċ − ċ_ref
     weight_momentum: tuple[float, float, float] = (100.0, 100.0, 100.0)  # s²/m⁴, on L/m (reference: zero)
     terminal_factor: float = 10.0  # multiplier of the three tracking weights on the last state

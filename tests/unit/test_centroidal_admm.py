@@ -217,7 +217,7 @@ def test_warm_start_returns_the_same_answer_in_fewer_iterations():
     x0 = np.zeros(9)
     x0[:3] = [0.0, 0.0, 0.1 + gait.com_height]
     problem = gait.centroidal_problem(footholds, t0=0.0, x0=x0, mass=MASS)
-    solver = CentroidalADMM(tol=1e-5, max_iters=1000)
+    solver = CentroidalADMM(tol=1e-5, max_iters=3000)
     cold = solver.solve(problem)
     warm = solver.solve(problem, warm_start=cold)
     assert cold.converged and warm.converged
@@ -309,7 +309,7 @@ def test_the_config_and_the_keywords_build_the_same_solver():
     cfg = make_config(CentroidalADMMConfig, {"name": "centroidal_admm", "max_iters": 7}, path="method.solver")
     assert cfg == CentroidalADMMConfig(max_iters=7)
     solver = CentroidalADMM(cfg)
-    assert solver.max_iters == 7 and solver.weight_com.tolist() == [1e3, 1e3, 1e4]
+    assert solver.max_iters == 7 and solver.weight_com.tolist() == [1e3, 1e3, 3e4]
     with pytest.raises(ConfigError, match="^method.solver.rho "):
         make_config(CentroidalADMMConfig, {"rho": -1.0}, path="method.solver")
 
