@@ -360,11 +360,12 @@ class CentroidalADMMConfig:
     rho: float = 5e4  # penalty on the dynamics residual (m, m/s, (L/m)/moment_scale in m/s)
     max_iters: int = 100  # ADMM iterations at most
     tol: float = 1e-3  # dynamics violation for convergence (m/s, m, m²/s)
-    # 1/m², CoM tracking per axis. z was 1e4: under the force bounds the jump gait's CoM then ran 5-7 cm
-    # below its reference at every landing, and crouching before a backward jump put a front knee on the
-    # stone behind (README "MPC height weight"); 3e4 keeps it about 2 cm higher for 4 ADMM iterations per
-    # solve instead of 3, 1e5 about 3 cm for 9 and some solves at max_iters.
-    weight_com: tuple[float, float, float] = (1e3, 1e3, 3e4)
+    # 1/m², CoM tracking per axis; was (1e3, 1e3, 1e4). With z at 1e4 the jump gait's CoM ran 5-7 cm below
+    # its reference at every landing under the force bounds, and crouching before a backward jump put a
+    # front knee on the stone behind; z 3e4 keeps it about 2 cm higher (4 ADMM iterations per MPC solve
+    # instead of 3; 1e5: 3 cm, 9 iterations, some solves at max_iters), and x, y 3e3 keep the CoM nearer
+    # the stance centre (README "The MPC's CoM-tracking weights").
+    weight_com: tuple[float, float, float] = (3e3, 3e3, 3e4)
     weight_com_velocity: tuple[float, float, float] = (10.0, 10.0, 10.0)  # s²/m², on ċ − ċ_ref
     weight_momentum: tuple[float, float, float] = (100.0, 100.0, 100.0)  # s²/m⁴, on L/m (reference: zero)
     terminal_factor: float = 10.0  # multiplier of the three tracking weights on the last state
@@ -408,8 +409,9 @@ class CentroidalADMM:
     Scaling of the residual: ê_k = W e_k with W = diag(1, 1, 1/moment_scale) on the (position, velocity,
     momentum) rows, i.e. the residual in the units of the tolerance (m, m/s) with the momentum row
     (m²/s) divided by a lever arm so that it reads in m/s too. ρ = 5e4 then prices a violation at the
-    tolerance (1e-3) at ρ/2·1e-6 = 0.025, the same order as a 5 mm CoM error at the default tracking weight
-    1e3/m² (0.0125): the dynamics dominate, yet the cost still shapes the trajectory. Measured on a K = 20
+    tolerance (1e-3) at ρ/2·1e-6 = 0.025, the same order as a 5 mm CoM error at a tracking weight of
+    1e3/m² (0.0125; the defaults are 3e3 in x, y and 3e4 in z): the dynamics dominate, yet the cost still
+    shapes the trajectory. Measured on a K = 20
     jump horizon: rows scaled by 1/dt (rates) exit after 1–2 iterations on a trajectory whose tracking cost is
     1.5 times higher; rows scaled by 0.3 need 56–74 iterations (cost 0.6 times); these units take 4–8.
 

@@ -309,7 +309,7 @@ def test_the_config_and_the_keywords_build_the_same_solver():
     cfg = make_config(CentroidalADMMConfig, {"name": "centroidal_admm", "max_iters": 7}, path="method.solver")
     assert cfg == CentroidalADMMConfig(max_iters=7)
     solver = CentroidalADMM(cfg)
-    assert solver.max_iters == 7 and solver.weight_com.tolist() == [1e3, 1e3, 3e4]
+    assert solver.max_iters == 7 and solver.weight_com.tolist() == [3e3, 3e3, 3e4]
     with pytest.raises(ConfigError, match="^method.solver.rho "):
         make_config(CentroidalADMMConfig, {"rho": -1.0}, path="method.solver")
 
