@@ -360,11 +360,10 @@ class CentroidalADMMConfig:
     rho: float = 5e4  # penalty on the dynamics residual (m, m/s, (L/m)/moment_scale in m/s)
     max_iters: int = 100  # ADMM iterations at most
     tol: float = 1e-3  # dynamics violation for convergence (m/s, m, m²/s)
-    # 1/m², CoM tracking per axis; was (1e3, 1e3, 1e4). With z at 1e4 the jump gait's CoM ran 5-7 cm below
-    # its reference at every landing under the force bounds, and crouching before a backward jump put a
-    # front knee on the stone behind; z 3e4 keeps it about 2 cm higher (4 ADMM iterations per MPC solve
-    # instead of 3; 1e5: 3 cm, 9 iterations, some solves at max_iters), and x, y 3e3 keep the CoM nearer
-    # the stance centre (README "The MPC's CoM-tracking weights").
+    # 1/m², CoM tracking per axis (was 1e3, 1e3, 1e4): under the force bounds a weaker height tracking lets
+    # the jump gait's CoM sag below its reference at every landing, and a front knee reaches the stone
+    # behind in the crouch; a weaker x, y tracking lets the CoM drift off the stance centre until a foot
+    # unloads and slides off its stone (README "The MPC's CoM-tracking weights").
     weight_com: tuple[float, float, float] = (3e3, 3e3, 3e4)
     weight_com_velocity: tuple[float, float, float] = (10.0, 10.0, 10.0)  # s²/m², on ċ − ċ_ref
     weight_momentum: tuple[float, float, float] = (100.0, 100.0, 100.0)  # s²/m⁴, on L/m (reference: zero)
@@ -411,9 +410,9 @@ class CentroidalADMM:
     (m²/s) divided by a lever arm so that it reads in m/s too. ρ = 5e4 then prices a violation at the
     tolerance (1e-3) at ρ/2·1e-6 = 0.025, the same order as a 5 mm CoM error at a tracking weight of
     1e3/m² (0.0125; the defaults are 3e3 in x, y and 3e4 in z): the dynamics dominate, yet the cost still
-    shapes the trajectory. Measured on a K = 20
-    jump horizon: rows scaled by 1/dt (rates) exit after 1–2 iterations on a trajectory whose tracking cost is
-    1.5 times higher; rows scaled by 0.3 need 56–74 iterations (cost 0.6 times); these units take 4–8.
+    shapes the trajectory. Measured on a K = 20 jump horizon (with the weights then, 1e3 / 1e4): rows
+    scaled by 1/dt (rates) exit after 1–2 iterations on a trajectory whose tracking cost is 1.5 times
+    higher; rows scaled by 0.3 need 56–74 iterations (cost 0.6 times); these units take 4–8.
 
     Each iteration:
         F-step: min_F Σ ½ w_f ‖F‖² + ρ/2 ‖ê(X, F) + P‖² s.t. F_{k,n} ∈ cone(μ) ∩ box, F = 0 for swing feet;

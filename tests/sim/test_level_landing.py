@@ -72,7 +72,7 @@ def test_sideways_and_diagonal_jumps_land_level(check: PhysicsCheck, terrain, na
     tilts = _landing_tilts(check, result)
     assert len(tilts) == 3
     # The flights with zero momentum landed 0.27-0.31 rad rolled (see the next test): now a few degrees
-    # (at most 0.087 rad measured with the MPC's CoM-height weight 3e4, 0.068 with 1e4).
+    # (at most 0.087 rad with the MPC's CoM-tracking weights (3e3, 3e3, 3e4), 0.068 with (1e3, 1e3, 1e4)).
     assert tilts.max() < 0.1, tilts
     assert _tilt(result.base[:, 4:8]).max() < 0.2
 
