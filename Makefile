@@ -43,27 +43,28 @@ guide: $(STAMP)
 	  job.export=checkpoints/cube_feasibility.pt
 
 # The locomotion policies that the stones_* policy experiments use (checkpoints/stones_*.pt): the multimod and
-# multigoal demonstrations on the training seed (each resumes where it stopped; multigoal: maps 0-59, 60-119
-# and 120-239, each run in two joblib shards), then the six trainings. The shipped checkpoints learnt from data
-# collected before the PyBullet contact fix (73eac00), whose test ended as leg strikes the runs that came within
-# a few mm of a stone: `make policies DATA_REV=526e71b` collects with that commit's code (a git worktree in
+# multigoal demonstrations on the training seed (each resumes where it stopped; multigoal: maps 0-139 in two
+# joblib shards), then the six trainings. The shipped checkpoints learnt from data collected with the success
+# test of before the PyBullet contact fix (73eac00), which ended as leg strikes the runs that came within a
+# few mm of a stone: `make policies DATA_REV=526e71b` collects with that commit's code (a git worktree in
 # outputs/data_rev/) and so gives their data; without DATA_REV the collections run this checkout's code, which
-# keeps those runs (other data, other models).
+# keeps those runs (other data, other models). The multigoal demonstrations run at this checkout's MPC CoM-
+# tracking weights (MULTIGOAL_MPC, the CentroidalADMMConfig default since cc76bca; 526e71b's default, (1e3,
+# 1e3, 1e4), is the multimod demonstrations').
 DATA_REV ?=
 COLLECT_IN := $(if $(DATA_REV),outputs/data_rev/$(DATA_REV),.)
 POLICY_RUN = OMP_NUM_THREADS=1 $(BIN)/python -m contactplan logger=none job.progress=false
 COLLECT_RUN = cd $(COLLECT_IN) && OMP_NUM_THREADS=1 $(CURDIR)/$(BIN)/python -m contactplan
 # (--multirun goes before every override: argparse takes the overrides in one run of arguments)
+MULTIGOAL_MPC = 'method.solver.weight_com=[3e3,3e3,3e4]'
 MULTIGOAL = $(COLLECT_RUN) --multirun logger=none job.progress=false +experiment=stones_collect_multigoal \
-  hydra/launcher=joblib hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2 \
+  hydra/launcher=joblib hydra.launcher.n_jobs=2 job.shard=0,1 job.n_shards=2 $(MULTIGOAL_MPC) \
   job.dataset_dir=$(CURDIR)/outputs/datasets/stones/multigoal
 policies: $(STAMP)
 	$(if $(DATA_REV),test -d $(COLLECT_IN) || git worktree add --detach $(COLLECT_IN) $(DATA_REV))
 	$(COLLECT_RUN) logger=none job.progress=false +experiment=stones_collect_multimod \
 	  job.dataset_dir=$(CURDIR)/outputs/datasets/stones/multimod hydra.run.dir=$(CURDIR)/outputs/collect/stones_multimod
-	$(MULTIGOAL) job.n_maps=60 hydra.sweep.dir=$(CURDIR)/outputs/collect/stones_multigoal60
-	$(MULTIGOAL) job.n_maps=60 job.first_map=60 hydra.sweep.dir=$(CURDIR)/outputs/collect/stones_multigoal60_120
-	$(MULTIGOAL) job.n_maps=120 job.first_map=120 hydra.sweep.dir=$(CURDIR)/outputs/collect/stones_multigoal120_240
+	$(MULTIGOAL) job.n_maps=140 hydra.sweep.dir=$(CURDIR)/outputs/collect/stones_multigoal140
 	$(POLICY_RUN) +experiment=stones_train_mlp job.export=checkpoints/stones_mlp_multimod.pt
 	$(POLICY_RUN) +experiment=stones_train_pointer_net job.export=checkpoints/stones_pointer_net_multimod.pt
 	$(POLICY_RUN) +experiment=stones_train_diffusion job.export=checkpoints/stones_unet1d_multimod.pt \
