@@ -48,9 +48,10 @@ guide: $(STAMP)
 # test of before the PyBullet contact fix (73eac00), which ended as leg strikes the runs that came within a
 # few mm of a stone: `make policies DATA_REV=526e71b` collects with that commit's code (a git worktree in
 # outputs/data_rev/) and so gives their data; without DATA_REV the collections run this checkout's code, which
-# keeps those runs (other data, other models). The multigoal demonstrations run at this checkout's MPC CoM-
-# tracking weights (MULTIGOAL_MPC, the CentroidalADMMConfig default since cc76bca; 526e71b's default, (1e3,
-# 1e3, 1e4), is the multimod demonstrations').
+# keeps those runs (other data, other models). The multigoal demonstrations run at the MPC CoM-tracking
+# weights that the shipped multigoal checkpoints' data ran at (MULTIGOAL_MPC, pinned: the CentroidalADMMConfig
+# default since cc76bca, which 526e71b's code predates); the multimod ones at 526e71b's default, (1e3, 1e3,
+# 1e4).
 DATA_REV ?=
 COLLECT_IN := $(if $(DATA_REV),outputs/data_rev/$(DATA_REV),.)
 POLICY_RUN = OMP_NUM_THREADS=1 $(BIN)/python -m contactplan logger=none job.progress=false
